@@ -106,11 +106,14 @@ def test_slip_grows_with_drawbar_load(fidelity):
     for drawbar in (10.0e3, 30.0e3):
         veh = create_vehicle(fidelity=fidelity, soil="lete_sand", initial_speed=2.0)
         torque = (drawbar + 3.0e3) * 0.2466 / 2
-        for _ in range(10):
-            veh.step(0.1, drive(torque, torque, drawbar))
+        # load ramped in over about one pitch period (~0.55 Hz in both fidelities), which
+        # leaves that lightly damped mode nearly unexcited
+        for k in range(1, 41):
+            ramp = min(k / 36.0, 1.0)
+            veh.step(0.05, drive(ramp * torque, ramp * torque, ramp * drawbar))
         # the detailed sprocket speed ripples with tooth engagement: average the slip
         samples = []
-        for _ in range(25):
+        for _ in range(50):
             out = veh.step(0.02, drive(torque, torque, drawbar))
             samples.append(0.5 * (out["slip_left"] + out["slip_right"]))
         slips.append(float(np.mean(samples)))

@@ -1,15 +1,19 @@
 """Compiled equations of the super-element fidelity.
 
 The vehicle is a small tree in relative coordinates: the chassis (6 DOF, with sprockets,
-idlers and the track mass lumped into it), ten road arms (each arm with its wheel, one
-rotation about the chassis y axis) and one "track drive" coordinate per side (the sprocket
-angle ψ; the belt moves at v_t = R_p ψ̇ relative to the hull). Each track is a force element:
+idlers and the track links off the ground lumped into it), ten road arms (each arm with its
+wheel and its share of the links on the ground, one rotation about the chassis y axis) and one
+"track drive" coordinate per side (the sprocket angle ψ; the belt moves at v_t = R_p ψ̇
+relative to the hull). Each track is a force element:
 
-- ground patches under the road wheels: the contact from the first to the last road-wheel
-  centre, shared between the wheels (half-way to each neighbour), split into sub-points;
-  Bekker pressure (with the viscous term) along the ground normal from the sinkage; Janosi
-  shear from the shear displacement j of each sub-point, a state with
-  dj/dt = v_slip − (|v_t|/X)·j: the track element under the point entered the contact X
+- ground points on the belt's lower run: between neighbouring road wheels the belt is a chord
+  from wheel bottom to wheel bottom, and from the first and last wheel it runs up to the
+  sprocket and idler (spans that touch the ground only on a rise: a ditch wall, a step); a
+  point's position and velocity interpolate its two carriers (wheel centre or hull circle)
+  and its force is shared between them with the same weights, so the lower run follows the
+  wheels, not the hull's attitude. Bekker pressure (with the viscous term) along the ground
+  normal from the sinkage; Janosi shear from the shear displacement j of each point, a state
+  with dj/dt = v_slip − (|v_t|/X)·j: the track element under the point entered the contact X
   metres ahead, so at steady slip j = v_slip·X/|v_t| (Wong's j = i·X), and at standstill j
   integrates the slip (a parked vehicle holds on a slope); j restarts at 0 when the point
   leaves contact;
@@ -24,7 +28,7 @@ semi-implicit Euler with the brake's linear region taken implicitly.
 
 State layout (one float64 vector, see the ``X_*`` offsets): r_c(3), q_c(4), v_c(3), ω_c(3),
 θ(10), θ̇(10), ψ(2), ψ̇(2), the last accelerations (linear world, angular body), then the
-shear displacements of the patch sub-points.
+shear displacements of the ground points.
 """
 
 from __future__ import annotations
@@ -57,13 +61,13 @@ X_PSI = 33
 X_PSID = 35
 X_ACC = 37  # chassis (lumped) mass-centre acceleration of the last step, world [m/s^2]
 X_WDOT = 40  # its angular acceleration, body frame [rad/s^2]
-X_SHEAR = 43  # shear displacements j[arm, sub-point, (long, lat)] follow [m]
+X_SHEAR = 43  # shear displacements j[ground point, (long, lat)] follow [m]
 N_STATE_BASE = 43
 
 
-def state_size(n_sub: int) -> int:
-    """Length of the state vector for ``n_sub`` patch points per wheel."""
-    return N_STATE_BASE + N_ARMS * n_sub * 2
+def state_size(n_points: int) -> int:
+    """Length of the state vector for ``n_points`` track ground points."""
+    return N_STATE_BASE + 2 * n_points
 
 # Scalar parameters P[...].
 P_MASS = 0  # lumped chassis mass (hull + sprockets + idlers + tracks) [kg]
@@ -104,14 +108,34 @@ A_BUMP_K = 18  # jounce stop stiffness [N m/rad]
 A_DAMP_ARM = 19  # 19..21 damper end on the arm, pivot-relative at θ = 0
 A_DAMP_CH = 22  # 22..24 damper end on the chassis
 A_RW = 25  # wheel radius [m]
-A_PATCH_REAR = 26  # rear end of the wheel's patch, x offset from the wheel centre [m] (< 0)
-A_X_FRONT = 27  # distance from the front of the track contact to the wheel centre [m]
-A_SIDE = 28  # 0 left, 1 right
-A_HAS_DAMPER = 29  # 1.0 when a damper is fitted
-A_PATCH_FRONT = 30  # front end of the wheel's patch, x offset from the wheel centre [m]
-A_BUMP_KR = 31  # rebound stop stiffness [N m/rad]
-A_BUMP_C = 32  # stop damping while engaged [N m s/rad]
-N_A = 33
+A_SIDE = 26  # 0 left, 1 right
+A_HAS_DAMPER = 27  # 1.0 when a damper is fitted
+A_BUMP_KR = 28  # rebound stop stiffness [N m/rad]
+A_BUMP_C = 29  # stop damping while engaged [N m s/rad]
+N_A = 30
+
+# Track ground points BP[point, ...]: points of the belt's ground face along its lower run
+# (between road wheels, and on the spans up to the sprocket and idler), each carried by two
+# circles c0, c1 with weights 1 - λ, λ.
+BP_SIDE = 0  # 0 left, 1 right
+BP_C0 = 1  # first carrier: arm index (its road wheel), or -1 for the hull (sprocket, idler)
+BP_C1 = 2  # second carrier
+BP_LAM = 3  # λ: weight of the second carrier [-]
+BP_OFF0 = 4  # 4..6 ground-face point on c0, chassis frame: from the wheel centre for a wheel,
+#              from the lumped mass centre for the hull [m]
+BP_OFF1 = 7  # 7..9 the same on c1 [m]
+BP_X = 10  # contact distance from the front of the ground contact (shear transport) [m]
+BP_AREA = 11  # ground-face area the point stands for [m^2]
+BP_VIA_BELT = 12  # 1.0: on the run between wheels (lengthwise shear along the belt path)
+N_BP = 13
+
+# Drive end of each track drive[side, ...]: the span from the end road wheel to the sprocket.
+DR_ARM = 0  # arm index of the road wheel next to the sprocket
+DR_SIGN = 1  # +1 when the sprocket is ahead of the run (+x), -1 behind it
+DR_SPROCKET = 2  # 2..4 span tangent point on the sprocket, chassis frame from the lumped mass
+#                  centre [m]
+DR_WHEEL = 5  # 5..7 span tangent point on that wheel, from its centre, chassis frame [m]
+N_DR = 8
 
 # Per-step diagnostics D[...] written by the kernel (outputs of the last sub-step).
 D_TENSION = 0  # 0..1 belt tension per side [N]
@@ -388,7 +412,7 @@ def _scatter_child(M, f, col, Jl, Ja, mass, Iw, Fb, Tb):
 
 
 @njit(cache=True)
-def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams, grid,
+def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams, grid,
               gmeta, patches, soil_table, relax, D):
     """Advance the super-element vehicle by one step ``h`` [s] (state ``x`` in place).
 
@@ -407,8 +431,10 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams,
         mass centre [m].
     damp_v, damp_f : float64[nt], float64[10, nt]
         Damper force [N] against extension rate [m/s], one table row per arm.
-    patch_dx : float64[n_sub]
-        Sub-point positions along each patch as fractions in (0, 1), rear to front.
+    BP : float64[n_points, N_BP]
+        Track ground points (layout ``BP_*``).
+    drive : float64[2, N_DR]
+        The span from the end road wheel to the sprocket, per side (layout ``DR_*``).
     kind, tparams, grid, gmeta, patches
         Terrain kernel arguments and soil patches.
     soil_table : float64[nsoil, N_SOIL_FIELDS]
@@ -474,148 +500,267 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams,
         _put(v_wheel, a, vw)
         arm_F[a, 2] -= A[a, A_MASS] * g
 
-    # Ground patches under the wheels. The shear acts as a very stiff viscous element at low
-    # belt speed (j = v·X/|v_t|), so its slip-velocity derivative is taken implicitly (added
-    # to M below), which keeps the step stable at standstill and on firm ground.
+    # Track ground points along the belt's lower run. The shear acts as a very stiff viscous
+    # element at low belt speed (j = v·X/|v_t|), so its slip-velocity derivative is taken
+    # implicitly (added to M below), which keeps the step stable at standstill and on firm ground.
     q_psi = np.zeros(2)
     v_t = np.array([P[P_RP] * x[X_PSID], P[P_RP] * x[X_PSID + 1]])
     b = P[P_B]
-    n_sub = patch_dx.shape[0]
-    g_l = np.zeros(8)
-    g_lat = np.zeros(8)
-    idx = np.zeros(8, dtype=np.int64)
+    rp = P[P_RP]
+    g_l = np.zeros(9)
+    g_lat = np.zeros(9)
+    idx_l = np.zeros(9, dtype=np.int64)
+    idx_lat = np.zeros(9, dtype=np.int64)
     for i in range(6):
-        idx[i] = i
-    for a in range(N_ARMS):
-        s = int(A[a, A_SIDE])
-        idx[6] = 6 + a
-        idx[7] = 16 + s
-        rear = A[a, A_PATCH_REAR]
-        span = A[a, A_PATCH_FRONT] - rear
-        area = b * span / n_sub
-        drop = A[a, A_RW] + P[P_PAD]
-        vw = v_wheel[a]
-        for k in range(n_sub):
-            dx = rear + patch_dx[k] * span
-            # pk = wheel + R (dx, 0, -drop), scalar to avoid temporaries in the hot loop
-            ox = R[0, 0] * dx - R[0, 2] * drop
-            oy = R[1, 0] * dx - R[1, 2] * drop
-            oz = R[2, 0] * dx - R[2, 2] * drop
-            px = wheel_w[a, 0] + ox
-            py = wheel_w[a, 1] + oy
-            pz = wheel_w[a, 2] + oz
-            hit = ray_to_surface(px, py, pz, ez[0], ez[1], ez[2], kind, tparams, grid, gmeta)
-            # The track under a wheel lies on the ground: pressure along the ground normal n,
-            # sinkage measured along it, shear in the ground plane along the hull heading.
-            nx, ny, nz = hit[4], hit[5], hit[6]
-            delta = hit[0] * (ez[0] * nx + ez[1] * ny + ez[2] * nz)
-            if delta <= 0.0:
-                js = X_SHEAR + 2 * (a * n_sub + k)
-                x[js] = 0.0
-                x[js + 1] = 0.0
+        idx_l[i] = i
+        idx_lat[i] = i
+    # the end span to the sprocket, per side: tangent points S (hull) and W (end wheel)
+    e_end = np.zeros((2, 3))
+    sp_w = np.zeros((2, 3))
+    v_sp = np.zeros((2, 3))
+    for s in range(2):
+        ae = int(drive[s, DR_ARM])
+        o_s = _tmv(R, _tv(drive[s], DR_SPROCKET))
+        o_w = _tmv(R, _tv(drive[s], DR_WHEEL))
+        for i in range(3):
+            sp_w[s, i] = rc[i] + o_s[i]
+            e_end[s, i] = sp_w[s, i] - wheel_w[ae, i] - o_w[i]
+        v_s = _tadd(vct, _tcross(omt, o_s))
+        en_ = math.sqrt(e_end[s, 0] ** 2 + e_end[s, 1] ** 2 + e_end[s, 2] ** 2)
+        for i in range(3):
+            e_end[s, i] /= en_
+            v_sp[s, i] = v_s[i]
+    for k in range(BP.shape[0]):
+        s = int(BP[k, BP_SIDE])
+        c0 = int(BP[k, BP_C0])
+        c1 = int(BP[k, BP_C1])
+        lam = BP[k, BP_LAM]
+        area = BP[k, BP_AREA]
+        # Each carrier is a road wheel (the belt under a free-spinning wheel moves with the
+        # wheel centre, less the belt speed) or a hull circle (sprocket, idler: a hull point).
+        # The point and its velocity interpolate the two carriers' (weights 1 - λ, λ), and its
+        # forces are shared with the same weights: the virtual work matches.
+        px = py = pz = 0.0  # ground-face point
+        vx = vy = vz = 0.0  # rolling velocity of the belt there (before the belt speed)
+        rx = ry = rz = 0.0  # lever from the lumped mass centre of that velocity
+        mx = my = mz = 0.0  # weighted wheel-centre offsets that turn with the hull
+        hx = hy = hz = 0.0  # weighted hull-point offsets
+        wh = 0.0  # the hull carriers' weight
+        for e in range(2):
+            c = c0 if e == 0 else c1
+            w = 1.0 - lam if e == 0 else lam
+            off = BP_OFF0 if e == 0 else BP_OFF1
+            ox = R[0, 0] * BP[k, off] + R[0, 1] * BP[k, off + 1] + R[0, 2] * BP[k, off + 2]
+            oy = R[1, 0] * BP[k, off] + R[1, 1] * BP[k, off + 1] + R[1, 2] * BP[k, off + 2]
+            oz = R[2, 0] * BP[k, off] + R[2, 1] * BP[k, off + 1] + R[2, 2] * BP[k, off + 2]
+            if c >= 0:
+                px += w * (wheel_w[c, 0] + ox)
+                py += w * (wheel_w[c, 1] + oy)
+                pz += w * (wheel_w[c, 2] + oz)
+                vx += w * v_wheel[c, 0]
+                vy += w * v_wheel[c, 1]
+                vz += w * v_wheel[c, 2]
+                rx += w * (wheel_w[c, 0] - rc[0])
+                ry += w * (wheel_w[c, 1] - rc[1])
+                rz += w * (wheel_w[c, 2] - rc[2])
+                mx += w * ox
+                my += w * oy
+                mz += w * oz
+            else:
+                px += w * (rc[0] + ox)
+                py += w * (rc[1] + oy)
+                pz += w * (rc[2] + oz)
+                vx += w * (vc[0] + Om[1] * oz - Om[2] * oy)
+                vy += w * (vc[1] + Om[2] * ox - Om[0] * oz)
+                vz += w * (vc[2] + Om[0] * oy - Om[1] * ox)
+                rx += w * ox
+                ry += w * oy
+                rz += w * oz
+                hx += w * ox
+                hy += w * oy
+                hz += w * oz
+                wh += w
+        js = X_SHEAR + 2 * k
+        hit = ray_to_surface(px, py, pz, ez[0], ez[1], ez[2], kind, tparams, grid, gmeta)
+        # The belt lies on the ground: pressure along the ground normal n, sinkage measured
+        # along it, shear in the ground plane along the hull heading.
+        nx, ny, nz = hit[4], hit[5], hit[6]
+        delta = hit[0] * (ez[0] * nx + ez[1] * ny + ez[2] * nz)
+        if delta <= 0.0:
+            x[js] = 0.0
+            x[js + 1] = 0.0
+            continue
+        en = ex[0] * nx + ex[1] * ny + ex[2] * nz
+        tx, ty, tz = ex[0] - en * nx, ex[1] - en * ny, ex[2] - en * nz
+        tn = math.sqrt(tx * tx + ty * ty + tz * tz)
+        tx, ty, tz = tx / tn, ty / tn, tz / tn
+        lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
+        # Sinkage rate from the point's full velocity (the wheel offsets turn with the hull, and
+        # the normal force's moment about the wheel centres goes to the hull).
+        vnx = vx + Om[1] * mz - Om[2] * my
+        vny = vy + Om[2] * mx - Om[0] * mz
+        vnz = vz + Om[0] * my - Om[1] * mx
+        delta_dot = -(vnx * nx + vny * ny + vnz * nz)
+        row = soil_table[soil_index_point(px, py, patches)]
+        # Lengthwise slip. On the run between the wheels the belt rolls under free wheels, so
+        # its lengthwise position is set by the belt path to the sprocket, not by the wheel
+        # under it: belt material at the point moves along u (towards the sprocket end) at
+        # (u - e)·v_W + e·v_S (W: the tangent point on the end wheel, S: on the sprocket, e: the
+        # end span's direction), which is also how its shear reaches the vehicle (tension on
+        # that path). Elsewhere (the end spans) the point's rolling velocity.
+        via_belt = BP[k, BP_VIA_BELT] > 0.0
+        if via_belt:
+            ae = int(drive[s, DR_ARM])
+            us = drive[s, DR_SIGN]
+            ux, uy, uz = us * tx, us * ty, us * tz
+            dfx, dfy, dfz = ux - e_end[s, 0], uy - e_end[s, 1], uz - e_end[s, 2]
+            v_u = (dfx * v_wheel[ae, 0] + dfy * v_wheel[ae, 1] + dfz * v_wheel[ae, 2]
+                   + e_end[s, 0] * v_sp[s, 0] + e_end[s, 1] * v_sp[s, 1]
+                   + e_end[s, 2] * v_sp[s, 2])
+            v_long = us * v_u - v_t[s]
+        else:
+            v_long = vx * tx + vy * ty + vz * tz - v_t[s]
+        v_lat = vx * lx + vy * ly + vz * lz
+        # implicit update of the shear displacement (transport out of the contact at |v_t|)
+        X = max(BP[k, BP_X], P[P_VMIN])
+        gain = h / (1.0 + h * abs(v_t[s]) / X)
+        j_l = (x[js] + h * v_long) * gain / h
+        j_lat = (x[js + 1] + h * v_lat) * gain / h
+        p, tau_l, tau_lat, _ = point_stresses(
+            row, b, delta, delta_dot, j_l, j_lat, v_long, v_lat, 0.0)
+        if p <= 0.0:
+            x[js] = 0.0
+            x[js + 1] = 0.0
+            continue
+        x[js] = j_l
+        x[js + 1] = j_lat
+        # One finite difference for both directions: the shear laws are separable in them
+        # (Janosi) or isotropic with a negligible cross term near pure slip (firm friction).
+        dv = SLIP_FD_STEP
+        st2 = point_stresses(row, b, delta, delta_dot, j_l + gain * dv, j_lat + gain * dv,
+                             v_long + dv, v_lat + dv, 0.0)
+        c_l = max(-(st2[1] - tau_l) / dv, 0.0) * area
+        c_lat = max(-(st2[2] - tau_lat) / dv, 0.0) * area
+        pa = p * area
+        f_long = area * tau_l
+        f_lat = area * tau_lat
+        # carried by the two carriers: normal, sideways and (off the run) lengthwise shear
+        f_in = 0.0 if via_belt else f_long
+        fx = pa * nx + f_in * tx + f_lat * lx
+        fy = pa * ny + f_in * ty + f_lat * ly
+        fz = pa * nz + f_in * tz + f_lat * lz
+        for e in range(2):
+            c = c0 if e == 0 else c1
+            w = 1.0 - lam if e == 0 else lam
+            if c >= 0:
+                arm_F[c, 0] += w * fx
+                arm_F[c, 1] += w * fy
+                arm_F[c, 2] += w * fz
+                ax = wheel_w[c, 0] - com_w[c, 0]
+                ay = wheel_w[c, 1] - com_w[c, 1]
+                az = wheel_w[c, 2] - com_w[c, 2]
+                arm_T[c, 0] += w * (ay * fz - az * fy)
+                arm_T[c, 1] += w * (az * fx - ax * fz)
+                arm_T[c, 2] += w * (ax * fy - ay * fx)
+                D[D_WHEEL_LOAD + c] += w * pa
+        # hull: the hull carriers' share at their points, and the normal force's moment about
+        # the wheel centres (through the weighted offsets m)
+        Fc[0] += wh * fx
+        Fc[1] += wh * fy
+        Fc[2] += wh * fz
+        Tc[0] += hy * fz - hz * fy + pa * (my * nz - mz * ny)
+        Tc[1] += hz * fx - hx * fz + pa * (mz * nx - mx * nz)
+        Tc[2] += hx * fy - hy * fx + pa * (mx * ny - my * nx)
+        # the belt moves along t at -v_t relative to the hull: its share on ψ
+        q_psi[s] -= rp * f_long
+        # implicit slip damping: M += h c g g^T, g = d(slip velocity)/du
+        g_l[0] = tx
+        g_l[1] = ty
+        g_l[2] = tz
+        g_lat[0] = lx
+        g_lat[1] = ly
+        g_lat[2] = lz
+        if via_belt:
+            # lengthwise shear along the belt path: end wheel and sprocket tangent point
+            f_u = us * f_long
+            bx, by, bz = f_u * dfx, f_u * dfy, f_u * dfz
+            arm_F[ae, 0] += bx
+            arm_F[ae, 1] += by
+            arm_F[ae, 2] += bz
+            ax = wheel_w[ae, 0] - com_w[ae, 0]
+            ay = wheel_w[ae, 1] - com_w[ae, 1]
+            az = wheel_w[ae, 2] - com_w[ae, 2]
+            arm_T[ae, 0] += ay * bz - az * by
+            arm_T[ae, 1] += az * bx - ax * bz
+            arm_T[ae, 2] += ax * by - ay * bx
+            sx, sy, sz = f_u * e_end[s, 0], f_u * e_end[s, 1], f_u * e_end[s, 2]
+            ox, oy, oz = sp_w[s, 0] - rc[0], sp_w[s, 1] - rc[1], sp_w[s, 2] - rc[2]
+            Fc[0] += sx
+            Fc[1] += sy
+            Fc[2] += sz
+            Tc[0] += oy * sz - oz * sy
+            Tc[1] += oz * sx - ox * sz
+            Tc[2] += ox * sy - oy * sx
+            # d(v_long)/dω (body): us R^T [(W - rc) × (u - e) + (S - rc) × e]
+            wx, wy, wz = wheel_w[ae, 0] - rc[0], wheel_w[ae, 1] - rc[1], wheel_w[ae, 2] - rc[2]
+            cx = us * (wy * dfz - wz * dfy + oy * e_end[s, 2] - oz * e_end[s, 1])
+            cy = us * (wz * dfx - wx * dfz + oz * e_end[s, 0] - ox * e_end[s, 2])
+            cz = us * (wx * dfy - wy * dfx + ox * e_end[s, 1] - oy * e_end[s, 0])
+            dxp = wheel_w[ae, 0] - pivot_w[ae, 0]
+            dyp = wheel_w[ae, 1] - pivot_w[ae, 1]
+            dzp = wheel_w[ae, 2] - pivot_w[ae, 2]
+            idx_l[6] = 6 + ae
+            g_l[6] = us * (dfx * (ey[1] * dzp - ey[2] * dyp) + dfy * (ey[2] * dxp - ey[0] * dzp)
+                           + dfz * (ey[0] * dyp - ey[1] * dxp))
+            g_l[7] = 0.0
+        else:
+            cx = ry * tz - rz * ty
+            cy = rz * tx - rx * tz
+            cz = rx * ty - ry * tx
+        for i in range(3):
+            g_l[3 + i] = R[0, i] * cx + R[1, i] * cy + R[2, i] * cz
+        clx = ry * lz - rz * ly
+        cly = rz * lx - rx * lz
+        clz = rx * ly - ry * lx
+        for i in range(3):
+            g_lat[3 + i] = R[0, i] * clx + R[1, i] * cly + R[2, i] * clz
+        for e in range(2):
+            c = c0 if e == 0 else c1
+            w = 1.0 - lam if e == 0 else lam
+            if c < 0:
+                idx_lat[6 + e] = 0
+                g_lat[6 + e] = 0.0
+                if not via_belt:
+                    idx_l[6 + e] = 0
+                    g_l[6 + e] = 0.0
                 continue
-            en = ex[0] * nx + ex[1] * ny + ex[2] * nz
-            tx, ty, tz = ex[0] - en * nx, ex[1] - en * ny, ex[2] - en * nz
-            tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-            tx, ty, tz = tx / tn, ty / tn, tz / tn
-            lx, ly, lz = ny * tz - nz * ty, nz * tx - nx * tz, nx * ty - ny * tx
-            # Sinkage rate and slip both from the wheel's motion: the track under a road wheel
-            # moves with the wheel centre (the free-spinning wheel rolls on it) less the belt
-            # speed v_t, so the ground's normal and shear forces act on the arm at the wheel
-            # centre. (Shear on the hull at ground level would tie the hull rigidly to the
-            # ground in pitch; in the real track the lower run is carried by the wheels.)
-            vpx = vw[0] + Om[1] * oz - Om[2] * oy
-            vpy = vw[1] + Om[2] * ox - Om[0] * oz
-            vpz = vw[2] + Om[0] * oy - Om[1] * ox
-            delta_dot = -(vpx * nx + vpy * ny + vpz * nz)
-            row = soil_table[soil_index_point(px, py, patches)]
-            v_long = vw[0] * tx + vw[1] * ty + vw[2] * tz - v_t[s]
-            v_lat = vw[0] * lx + vw[1] * ly + vw[2] * lz
-            # implicit update of the shear displacement (transport out of the patch at |v_t|)
-            X = max(A[a, A_X_FRONT] - dx, P[P_VMIN])
-            gain = h / (1.0 + h * abs(v_t[s]) / X)
-            js = X_SHEAR + 2 * (a * n_sub + k)
-            j_l = (x[js] + h * v_long) * gain / h
-            j_lat = (x[js + 1] + h * v_lat) * gain / h
-            p, tau_l, tau_lat, _ = point_stresses(
-                row, b, delta, delta_dot, j_l, j_lat, v_long, v_lat, 0.0)
-            if p <= 0.0:
-                x[js] = 0.0
-                x[js + 1] = 0.0
-                continue
-            x[js] = j_l
-            x[js + 1] = j_lat
-            dv = SLIP_FD_STEP
-            tl2 = point_stresses(row, b, delta, delta_dot, j_l + gain * dv, j_lat,
-                                 v_long + dv, v_lat, 0.0)[1]
-            tL2 = point_stresses(row, b, delta, delta_dot, j_l, j_lat + gain * dv,
-                                 v_long, v_lat + dv, 0.0)[2]
-            c_l = max(-(tl2 - tau_l) / dv, 0.0) * area
-            c_lat = max(-(tL2 - tau_lat) / dv, 0.0) * area
-            pa = p * area
-            fsx = area * (tau_l * tx + tau_lat * lx)
-            fsy = area * (tau_l * ty + tau_lat * ly)
-            fsz = area * (tau_l * tz + tau_lat * lz)
-            # The patch translates with the wheel centre and keeps the hull's attitude, so the
-            # normal force goes to the arm at the wheel centre and its moment about the wheel
-            # centre to the hull (the virtual work of a patch point then matches: a moment
-            # about the sub-point would make a circulatory force and flutter in pitch). The
-            # shear goes to the arm at the wheel centre, with the velocity it was computed from.
-            fx = pa * nx + fsx
-            fy = pa * ny + fsy
-            fz = pa * nz + fsz
-            arm_F[a, 0] += fx
-            arm_F[a, 1] += fy
-            arm_F[a, 2] += fz
-            rx = wheel_w[a, 0] - com_w[a, 0]
-            ry = wheel_w[a, 1] - com_w[a, 1]
-            rz = wheel_w[a, 2] - com_w[a, 2]
-            arm_T[a, 0] += ry * fz - rz * fy
-            arm_T[a, 1] += rz * fx - rx * fz
-            arm_T[a, 2] += rx * fy - ry * fx
-            Tc[0] += pa * (oy * nz - oz * ny)
-            Tc[1] += pa * (oz * nx - ox * nz)
-            Tc[2] += pa * (ox * ny - oy * nx)
-            rx = wheel_w[a, 0] - rc[0]
-            ry = wheel_w[a, 1] - rc[1]
-            rz = wheel_w[a, 2] - rc[2]
-            # the belt moves along t at -v_t relative to the hull: its share on ψ
-            q_psi[s] -= P[P_RP] * (fsx * tx + fsy * ty + fsz * tz)
-            # implicit slip damping: M += h c g g^T, g = d(slip velocity)/du
-            ctx = ry * tz - rz * ty
-            cty = rz * tx - rx * tz
-            ctz = rx * ty - ry * tx
-            clx = ry * lz - rz * ly
-            cly = rz * lx - rx * lz
-            clz = rx * ly - ry * lx
-            g_l[0] = tx
-            g_l[1] = ty
-            g_l[2] = tz
-            g_lat[0] = lx
-            g_lat[1] = ly
-            g_lat[2] = lz
-            for i in range(3):
-                g_l[3 + i] = R[0, i] * ctx + R[1, i] * cty + R[2, i] * ctz
-                g_lat[3 + i] = R[0, i] * clx + R[1, i] * cly + R[2, i] * clz
             # arm column: d(wheel-centre velocity)/dθ̇ = ey × (W − pivot)
-            ex_ = ey[1] * (wheel_w[a, 2] - pivot_w[a, 2]) - ey[2] * (wheel_w[a, 1] - pivot_w[a, 1])
-            ey_ = ey[2] * (wheel_w[a, 0] - pivot_w[a, 0]) - ey[0] * (wheel_w[a, 2] - pivot_w[a, 2])
-            ez_ = ey[0] * (wheel_w[a, 1] - pivot_w[a, 1]) - ey[1] * (wheel_w[a, 0] - pivot_w[a, 0])
-            g_l[6] = ex_ * tx + ey_ * ty + ez_ * tz
-            g_lat[6] = ex_ * lx + ey_ * ly + ez_ * lz
-            g_l[7] = -P[P_RP]
-            g_lat[7] = 0.0
-            hc_l = h * c_l
-            hc_lat = h * c_lat
-            for i in range(8):
-                for j in range(8):
-                    M[idx[i], idx[j]] += hc_l * g_l[i] * g_l[j] + hc_lat * g_lat[i] * g_lat[j]
-            D[D_SINK_SUM + s] += delta
-            D[D_SINK_N + s] += 1.0
-            D[D_WHEEL_LOAD + a] += pa
-            D[D_NORMAL_SUM] += pa * nz + fsz
-            D[D_TRACTION + s] += fsx * tx + fsy * ty + fsz * tz
-            D[D_PENETRATION_MAX] = max(D[D_PENETRATION_MAX], delta)
+            dxp = wheel_w[c, 0] - pivot_w[c, 0]
+            dyp = wheel_w[c, 1] - pivot_w[c, 1]
+            dzp = wheel_w[c, 2] - pivot_w[c, 2]
+            ux_ = w * (ey[1] * dzp - ey[2] * dyp)
+            uy_ = w * (ey[2] * dxp - ey[0] * dzp)
+            uz_ = w * (ey[0] * dyp - ey[1] * dxp)
+            idx_lat[6 + e] = 6 + c
+            g_lat[6 + e] = ux_ * lx + uy_ * ly + uz_ * lz
+            if not via_belt:
+                idx_l[6 + e] = 6 + c
+                g_l[6 + e] = ux_ * tx + uy_ * ty + uz_ * tz
+        idx_l[8] = 16 + s
+        idx_lat[8] = 16 + s
+        g_l[8] = -rp
+        g_lat[8] = 0.0
+        hc_l = h * c_l
+        hc_lat = h * c_lat
+        for i in range(9):
+            for j in range(9):
+                M[idx_l[i], idx_l[j]] += hc_l * g_l[i] * g_l[j]
+                M[idx_lat[i], idx_lat[j]] += hc_lat * g_lat[i] * g_lat[j]
+        D[D_SINK_SUM + s] += delta
+        D[D_SINK_N + s] += 1.0
+        D[D_NORMAL_SUM] += pa * nz + f_long * tz + f_lat * lz
+        D[D_TRACTION + s] += f_long
+        D[D_PENETRATION_MAX] = max(D[D_PENETRATION_MAX], delta)
 
     # Belt tension from the envelope, on sprocket, wheels and idler.
     cu = np.zeros(7)
@@ -785,12 +930,12 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams,
 
 
 @njit(cache=True)
-def advance(x, n_steps, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams, grid,
+def advance(x, n_steps, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams, grid,
             gmeta, patches, soil_table, relax, D):
     """Run ``n_steps`` steps in one compiled call; returns the number of steps done before
     the state became non-finite (``n_steps`` when all went well)."""
     for i in range(n_steps):
-        tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, patch_dx, kind, tparams, grid,
+        tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams, grid,
                   gmeta, patches, soil_table, relax, D)
         for k in range(x.shape[0]):
             if not math.isfinite(x[k]):

@@ -9,6 +9,7 @@ fidelities share one set of numbers; the few parameters only this model needs ar
 from __future__ import annotations
 
 import io
+import itertools
 import math
 import tomllib
 from collections.abc import Mapping
@@ -23,7 +24,25 @@ from ..errors import DataFileError, ParameterError, StepError
 from ..outputs import SLIP_SPEED_FLOOR
 from ..ports import INPUT_NAMES, OUTPUT_NAMES
 from ..soil.library import load_soil
-from ..soil.parameters import SoilParameters, soil_table
+from ..soil.parameters import (
+    F_COHESION,
+    F_DAMPING,
+    F_FIRM_DAMPING,
+    F_FIRM_MU,
+    F_FIRM_STIFFNESS,
+    F_K_C,
+    F_K_LATERAL,
+    F_K_PHI,
+    F_K_SHEAR,
+    F_LAW,
+    F_N,
+    F_TAN_PHI,
+    F_TOE_STIFFNESS,
+    LAW_BEKKER,
+    LAW_FIRM,
+    SoilParameters,
+    soil_table,
+)
 from ..terrain import Terrain, flat
 from ..vehicle_data import VehicleData, load_vehicle
 from . import kernel as K
@@ -34,7 +53,8 @@ GRAVITY = 9.80665  # [m/s^2] standard gravity (ISO 80000-3)
 _STATE_KIND = 2  # tag of a super-element state image (the detailed model's images differ)
 _SETTLE_RELAX = 8.0  # [1/s] artificial damping rate while settling
 _SETTLE_MAX_TIME = 6.0  # [s] settle at most this much simulated time
-_SETTLE_KE_TOL = 1.0  # [J] kinetic energy (relative to the ground) counted as at rest
+_SETTLE_KE_TOL = 1.0e-2  # [J] kinetic energy (relative to the ground) counted as at rest
+_MAY_BE_ZERO = ("resistance_per_speed", "resistance_at_rest", "points_per_end_span")
 
 
 @dataclass(frozen=True)
@@ -43,25 +63,33 @@ class SuperelementParameters:
 
     Attributes
     ----------
-    points_per_patch : int
-        Sub-points per wheel patch.
+    points_per_wheel_gap : int
+        Ground points on the belt between two neighbouring road wheels.
+    points_per_end_span : int
+        Ground points on each span from the first or last road wheel up to the sprocket or
+        idler.
     min_contact_distance : float
         Floor of the contact distance X in the shear transport [m].
     resistance_at_rest, resistance_per_speed : float
         Internal track resistance coefficient f = a + b·|v_t| [-], [s/m].
     brake_regularisation : float
         Sprocket speed of the brake's linear region [rad/s].
+    pad_shear_displacement : float
+        On firm ground: shear displacement of the track pads in which the friction builds up
+        (Janosi K of the firm-ground shear) [m].
     max_internal_step : float
         Largest default internal step [s].
     step_times_frequency : float
         h·ω of the default step for the fastest wheel-station mode [-].
     """
 
-    points_per_patch: int
+    points_per_wheel_gap: int
+    points_per_end_span: int
     min_contact_distance: float
     resistance_at_rest: float
     resistance_per_speed: float
     brake_regularisation: float
+    pad_shear_displacement: float
     max_internal_step: float
     step_times_frequency: float
 
@@ -82,11 +110,13 @@ def load_superelement_parameters(path: str | Path = SUPERELEMENT_DATA) -> Supere
     except tomllib.TOMLDecodeError as exc:
         raise DataFileError(str(path), f"TOML syntax error: {exc}") from exc
     spec = {
-        ("patches", "points_per_patch"): "points_per_patch",
-        ("patches", "min_contact_distance_m"): "min_contact_distance",
+        ("lower_run", "points_per_wheel_gap"): "points_per_wheel_gap",
+        ("lower_run", "points_per_end_span"): "points_per_end_span",
+        ("lower_run", "min_contact_distance_m"): "min_contact_distance",
         ("track_resistance", "coefficient_at_rest"): "resistance_at_rest",
         ("track_resistance", "coefficient_per_speed_s_per_m"): "resistance_per_speed",
         ("brake", "regularisation_speed_rad_per_s"): "brake_regularisation",
+        ("firm_ground", "pad_shear_displacement_m"): "pad_shear_displacement",
         ("integration", "max_internal_step_s"): "max_internal_step",
         ("integration", "step_times_frequency"): "step_times_frequency",
     }
@@ -106,14 +136,14 @@ def load_superelement_parameters(path: str | Path = SUPERELEMENT_DATA) -> Supere
             raise DataFileError(str(path), f"missing key '{section}.{key}'") from exc
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ParameterError(str(path), f"{section}.{key}", f"must be a number, got {value!r}")
-        if not math.isfinite(value) or value < 0 or (value == 0 and name != "resistance_per_speed"
-                                                      and name != "resistance_at_rest"):
+        if not math.isfinite(value) or value < 0 or (value == 0 and name not in _MAY_BE_ZERO):
             raise ParameterError(str(path), f"{section}.{key}",
                                  f"must be finite and positive, got {value!r}")
         values[name] = value
-    if int(values["points_per_patch"]) != values["points_per_patch"]:
-        raise ParameterError(str(path), "patches.points_per_patch", "must be an integer")
-    values["points_per_patch"] = int(values["points_per_patch"])
+    for name in ("points_per_wheel_gap", "points_per_end_span"):
+        if int(values[name]) != values[name]:
+            raise ParameterError(str(path), f"lower_run.{name}", "must be an integer")
+        values[name] = int(values[name])
     return SuperelementParameters(**values)  # type: ignore[arg-type]
 
 
@@ -192,7 +222,8 @@ class SuperelementVehicle:
         self.data = data
         self.terrain = terrain
         self.params = params
-        self._soil_table = soil_table(soils)
+        self._soil_table = _firm_ground_as_janosi(soil_table(soils),
+                                                  params.pad_shear_displacement)
         self._kernel_terrain = terrain.kernel_args()
         self._build(data, params)
         self.critical_step = 2.0 / self._fastest_mode(soils)
@@ -216,9 +247,16 @@ class SuperelementVehicle:
         g = data.geometry
         bodies, index, report = assemble(data)
         self._assembly_report = report
-        # Lumped chassis: hull, sprockets, idlers and all links (rigid with the hull).
+        # Lumped chassis: hull, sprockets, idlers and the links off the ground (rigid with the
+        # hull). The links of the lower run between the first and last wheel lie on the ground
+        # and follow the wheels: each goes to the road wheel nearest to it.
+        link_rows = np.arange(index.links[0].start, index.links[1].stop)
+        ground_link, nearest_arm = self._ground_run_links(data, bodies.r[link_rows]
+                                                          - bodies.r[index.chassis])
         rows = [index.chassis, *index.sprockets, *index.idlers,
-                *range(index.links[0].start, index.links[1].stop)]
+                *link_rows[~ground_link].tolist()]
+        link_mass_on_arm = np.bincount(nearest_arm[ground_link], minlength=K.N_ARMS) * (
+            data.track.link_mass)
         m = bodies.mass[rows]
         r = bodies.r[rows]
         mass = float(m.sum())
@@ -266,20 +304,13 @@ class SuperelementVehicle:
                                  + m_track[s] * g.pitch_radius**2)
 
         A = np.zeros((K.N_ARMS, K.N_A))
-        n_sub = params.points_per_patch
-        # Contact from the first to the last wheel centre (2.667 m for the M113, the published
-        # 2.67 m ground contact length), each wheel carrying half-way to its neighbours.
-        xw = g.wheel_centre_chassis[:, :, 0]
-        mid = 0.5 * (xw[:, :-1] + xw[:, 1:])
-        front = np.concatenate([xw[:, :1], mid], axis=1) - xw
-        rear = np.concatenate([mid, xw[:, -1:]], axis=1) - xw
         for s in range(N_SIDES):
             for i in range(N_WHEELS_PER_SIDE):
                 a = N_WHEELS_PER_SIDE * s + i
                 pivot = g.arm_pivot_chassis[s, i] - shift
                 wheel = g.wheel_centre_chassis[s, i] - shift
                 arm_com = g.arm_com_chassis[s, i] - shift
-                ma, mw = data.road_arms.mass, rw.mass
+                ma, mw = data.road_arms.mass, rw.mass + link_mass_on_arm[a]
                 c = (ma * arm_com + mw * wheel) / (ma + mw)
                 j = (np.array(data.road_arms.inertia) + np.array(rw.inertia)
                      + ma * _parallel(arm_com - c) + mw * _parallel(wheel - c))
@@ -304,9 +335,6 @@ class SuperelementVehicle:
                     A[a, K.A_DAMP_ARM:K.A_DAMP_ARM + 3] = arm_pt - pivot
                     A[a, K.A_DAMP_CH:K.A_DAMP_CH + 3] = g.damper_chassis_point[s, i] - shift
                 A[a, K.A_RW] = rw.radius
-                A[a, K.A_PATCH_REAR] = rear[s, i]
-                A[a, K.A_PATCH_FRONT] = front[s, i]
-                A[a, K.A_X_FRONT] = xw[s, 0] - xw[s, i]
                 A[a, K.A_SIDE] = s
         self._P, self._A = P, A
         hubs = np.zeros((N_SIDES, 2, 3))
@@ -317,12 +345,109 @@ class SuperelementVehicle:
         dp = data.dampers
         self._damp_v = np.array(dp.velocity, dtype=np.float64)
         self._damp_f = np.tile(np.array(dp.force, dtype=np.float64), (K.N_ARMS, 1))
-        self._patch_dx = (np.arange(n_sub) + 0.5) / n_sub
+        self._ground_points = self._lower_run_points(data, params)
         self._hull_offset = -shift
         self._track_centre_y = np.array([data.track_y, -data.track_y]) - shift[1]
         # Reference belt lengths at the design attitude.
         for s in range(N_SIDES):
             P[K.P_L0_L + s] = K.belt_length(s, np.zeros(K.N_ARMS), A, P, hubs)
+
+    @staticmethod
+    def _ground_run_links(data: VehicleData, rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which assembled links lie on the lower run between the first and last road wheel,
+        and the arm index of the wheel nearest to each.
+
+        Parameters
+        ----------
+        data : VehicleData
+            Vehicle data.
+        rel : numpy.ndarray
+            Link positions relative to the hull mass centre at assembly (level, heading +x),
+            left track first [m].
+        """
+        g = data.geometry
+        n_left = data.track.n_links[0]
+        side = np.where(np.arange(rel.shape[0]) < n_left, 0, 1)
+        xw = g.wheel_centre_chassis[:, :, 0][side]  # (n_links, 5)
+        zw = g.wheel_centre_chassis[:, :, 2][side]
+        half = 0.5 * data.track.pitch
+        ground = ((rel[:, 2] < zw.min(axis=1)) & (rel[:, 0] <= xw.max(axis=1) + half)
+                  & (rel[:, 0] >= xw.min(axis=1) - half))
+        nearest = N_WHEELS_PER_SIDE * side + np.argmin(np.abs(xw - rel[:, :1]), axis=1)
+        return ground, nearest
+
+    def _lower_run_points(self, data: VehicleData, params: SuperelementParameters) -> np.ndarray:
+        """Table of the track ground points (layout ``kernel.BP_*``), chassis frame relative to
+        the lumped mass centre, at the design attitude; sets the drive-end table ``_drive``
+        (layout ``kernel.DR_*``) on the way."""
+        A, P, hubs = self._A, self._P, self._hubs
+        gap_n, end_n = params.points_per_wheel_gap, params.points_per_end_span
+        face = data.track.ground_face_height  # pitch line to ground face [m]
+        rows = []
+        drive = np.zeros((N_SIDES, K.N_DR))
+        wheels = A[:, K.A_PIVOT:K.A_PIVOT + 3] + A[:, K.A_WHEEL:K.A_WHEEL + 3]
+        self._contact_length = 0.0
+        for s in range(N_SIDES):
+            arms = [N_WHEELS_PER_SIDE * s + i for i in range(N_WHEELS_PER_SIDE)]
+            arms.sort(key=lambda a: -wheels[a, 0])  # front to rear
+            x_front = wheels[arms[0], 0]
+            drop = A[arms[0], K.A_RW] + P[K.P_PAD]
+            below = np.array([0.0, 0.0, -drop])
+            for a0, a1 in itertools.pairwise(arms):
+                gap = wheels[a0, 0] - wheels[a1, 0]
+                for k in range(gap_n):
+                    lam = (k + 0.5) / gap_n
+                    x_pt = (1 - lam) * wheels[a0, 0] + lam * wheels[a1, 0]
+                    rows.append(_ground_point(s, a0, a1, lam, below, below, x_front - x_pt,
+                                              P[K.P_B] * gap / gap_n, via_belt=True))
+            self._contact_length = x_front - wheels[arms[-1], 0]
+            # spans from the front and rear wheel up to the hull circle on that end
+            radius = (P[K.P_R_SPROCKET], P[K.P_R_IDLER])
+            end = sorted(range(2), key=lambda c: -hubs[s, c, 0])  # front circle first
+            for circle, arm, x_from in ((end[0], arms[0], 0.0),
+                                        (end[1], arms[-1], self._contact_length)):
+                hub = hubs[s, circle]
+                r_hub = radius[circle] + face
+                r_wheel = drop
+                d = wheels[arm, [0, 2]] - hub[[0, 2]]
+                length = float(np.hypot(*d))
+                e = d / length
+                perp = np.array([e[1], -e[0]])
+                perp = perp if perp[1] < 0 else -perp  # outward: down, off the hull
+                sin_b = (r_hub - r_wheel) / length
+                n = math.sqrt(1 - sin_b**2) * perp + sin_b * e
+                on_hub = np.array([hub[0] + r_hub * n[0], wheels[arm, 1], hub[2] + r_hub * n[1]])
+                on_wheel = np.array([r_wheel * n[0], 0.0, r_wheel * n[1]])
+                span = length * math.sqrt(1 - sin_b**2)
+                if circle == 0:  # the sprocket: the run's lengthwise shear goes this way
+                    drive[s, K.DR_ARM] = arm
+                    drive[s, K.DR_SIGN] = 1.0 if circle == end[0] else -1.0
+                    drive[s, K.DR_SPROCKET:K.DR_SPROCKET + 3] = on_hub
+                    drive[s, K.DR_WHEEL:K.DR_WHEEL + 3] = on_wheel
+                for k in range(end_n):
+                    lam = (k + 0.5) / end_n
+                    rows.append(_ground_point(s, -1, arm, lam, on_hub, on_wheel,
+                                              x_from + (1 - lam) * span * (x_from > 0),
+                                              P[K.P_B] * span / end_n))
+        self._drive = drive
+        return np.array(rows, dtype=np.float64)
+
+    def _ground_point_positions(self, theta: np.ndarray) -> np.ndarray:
+        """Chassis-frame positions of the ground points at arm angles ``theta`` [rad]."""
+        A, bp = self._A, self._ground_points
+        out = np.zeros((bp.shape[0], 3))
+        for col, off, weight in ((K.BP_C0, K.BP_OFF0, 1.0 - bp[:, K.BP_LAM]),
+                                 (K.BP_C1, K.BP_OFF1, bp[:, K.BP_LAM])):
+            for k in range(bp.shape[0]):  # construction only
+                a = int(bp[k, col])
+                base = np.zeros(3)
+                if a >= 0:
+                    c, sn = math.cos(theta[a]), math.sin(theta[a])
+                    w = A[a, K.A_WHEEL:K.A_WHEEL + 3]
+                    base = A[a, K.A_PIVOT:K.A_PIVOT + 3] + np.array(
+                        [c * w[0] + sn * w[2], w[1], -sn * w[0] + c * w[2]])
+                out[k] += weight[k] * (base + bp[k, off:off + 3])
+        return out
 
     def _fastest_mode(self, soils: list[SoilParameters]) -> float:
         """Highest wheel-station angular frequency [rad/s]: a wheel on the ground under its
@@ -333,10 +458,15 @@ class SuperelementVehicle:
         com = A[:, K.A_COM:K.A_COM + 3]
         i_pivot = A[:, K.A_J + 1] + A[:, K.A_MASS] * (com[:, 0] ** 2 + com[:, 2] ** 2)
         m_wheel = float(np.min(i_pivot / lever**2))  # effective mass at the wheel [kg]
-        span = A[:, K.A_PATCH_FRONT] - A[:, K.A_PATCH_REAR]
-        area = float(np.max(span)) * self._P[K.P_B]
-        length = float(np.sum(span)) / 2.0
-        p_static = self._vehicle_mass * GRAVITY / (2.0 * self._P[K.P_B] * length)
+        # contact area behind each wheel: its chord points' areas weighted by their share²
+        bp = self._ground_points
+        area_at_wheel = np.zeros(K.N_ARMS)
+        for col, weight in ((K.BP_C0, 1.0 - bp[:, K.BP_LAM]), (K.BP_C1, bp[:, K.BP_LAM])):
+            arm_of = bp[:, col].astype(int)
+            on_arm = arm_of >= 0
+            np.add.at(area_at_wheel, arm_of[on_arm], weight[on_arm] ** 2 * bp[on_arm, K.BP_AREA])
+        area = float(np.max(area_at_wheel))
+        p_static = self._vehicle_mass * GRAVITY / (2.0 * self._P[K.P_B] * self._contact_length)
         k_contact = 0.0
         for soil in soils:
             if soil.law == "firm":
@@ -355,19 +485,13 @@ class SuperelementVehicle:
                    self.params.step_times_frequency / self._fastest_mode(soils))
 
     def _initial_state(self, position: tuple[float, float], yaw: float) -> np.ndarray:
-        x = np.zeros(K.state_size(self.params.points_per_patch))
+        x = np.zeros(K.state_size(self._ground_points.shape[0]))
         x[K.X_Q:K.X_Q + 4] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
         x[K.X_R:K.X_R + 2] = position
-        # Height: the lowest patch point just touches the ground.
+        # Height: the lowest ground point just touches the ground.
         rot = rotation_matrix(x[K.X_Q:K.X_Q + 4])
-        pts = []
-        for a in range(K.N_ARMS):
-            wheel = self._A[a, K.A_PIVOT:K.A_PIVOT + 3] + self._A[a, K.A_WHEEL:K.A_WHEEL + 3]
-            drop = self._A[a, K.A_RW] + self._P[K.P_PAD]
-            rear, front = self._A[a, K.A_PATCH_REAR], self._A[a, K.A_PATCH_FRONT]
-            for frac in self._patch_dx:
-                pts.append(wheel + np.array([rear + frac * (front - rear), 0.0, -drop]))
-        world = np.array(pts) @ rot.T + np.array([position[0], position[1], 0.0])
+        pts = self._ground_point_positions(np.zeros(K.N_ARMS))
+        world = pts @ rot.T + np.array([position[0], position[1], 0.0])
         ground = self.terrain.height(world[:, 0], world[:, 1])
         x[K.X_R + 2] = float(np.max(ground - world[:, 2]))
         return x
@@ -377,6 +501,7 @@ class SuperelementVehicle:
         rot = rotation_matrix(x[K.X_Q:K.X_Q + 4])
         x[K.X_V:K.X_V + 3] = speed * rot[:, 0]
         x[K.X_PSID:K.X_PSID + 2] = speed / self._P[K.P_RP]
+        x[K.X_SHEAR:] = 0.0  # rolling freely: the friction held at rest is let go
 
     def _settle(self) -> dict[str, float]:
         """Dynamic relaxation to static equilibrium with the brakes on."""
@@ -398,7 +523,7 @@ class SuperelementVehicle:
         x[K.X_W:K.X_W + 3] = 0.0
         x[K.X_THD:K.X_THD + 10] = 0.0
         x[K.X_PSID:K.X_PSID + 2] = 0.0
-        x[K.X_SHEAR:] = 0.0
+        # the shear displacements stay: on firm ground they hold the settled friction forces
         return {"settle_time_s": steps * self.internal_step, "kinetic_energy_J": ke,
                 "wall_time_s": _time.perf_counter() - t0,
                 "ground_force_N": float(self._state.diagnostics[K.D_NORMAL_SUM])}
@@ -416,7 +541,7 @@ class SuperelementVehicle:
                  relax: float = 0.0) -> None:
         kind, tparams, grid, gmeta = self._kernel_terrain
         done = K.advance(x, n, h, inputs, self._P, self._A, self._hubs, self._damp_v,
-                         self._damp_f, self._patch_dx, kind, tparams, grid, gmeta,
+                         self._damp_f, self._ground_points, self._drive, kind, tparams, grid, gmeta,
                          self.terrain.patches, self._soil_table, relax,
                          self._state.diagnostics)
         if done < n:
@@ -493,6 +618,44 @@ class SuperelementVehicle:
                 "traction_left_N": float(d[K.D_TRACTION]),
                 "traction_right_N": float(d[K.D_TRACTION + 1]),
                 "kinetic_energy_J": self._kinetic_energy()}
+
+
+def _firm_ground_as_janosi(table: np.ndarray, pad_shear: float) -> np.ndarray:
+    """Firm-ground rows rewritten as the same penalty pressure with Janosi friction.
+
+    The firm law's friction is a Coulomb law regularised as a viscous one below a slip speed.
+    On a link of the detailed model that damper sits in series with the link's compliance
+    (pins, wheel contact); the super-element has no such compliance between the ground and
+    the wheels, so the damper alone would hold a braked hull like a dashpot (the pitch mode
+    came out critically damped). Here the friction builds up elastically over the pads' shear
+    displacement instead: p = k δ + c δ̇ is Bekker's law with n = 1, k_φ = k, C = c, and the
+    friction is Janosi's with c = 0, tan φ = μ, K = K_L = ``pad_shear`` [m].
+    """
+    out = table.copy()
+    firm = out[:, F_LAW] == LAW_FIRM
+    out[firm, F_LAW] = LAW_BEKKER
+    out[firm, F_N] = 1.0
+    out[firm, F_K_C] = 0.0
+    out[firm, F_K_PHI] = table[firm, F_FIRM_STIFFNESS]
+    out[firm, F_DAMPING] = table[firm, F_FIRM_DAMPING]
+    out[firm, F_COHESION] = 0.0
+    out[firm, F_TAN_PHI] = table[firm, F_FIRM_MU]
+    out[firm, F_K_SHEAR] = pad_shear
+    out[firm, F_K_LATERAL] = pad_shear
+    out[firm, F_TOE_STIFFNESS] = 0.0
+    return out
+
+
+def _ground_point(side: int, c0: int, c1: int, lam: float, off0: np.ndarray, off1: np.ndarray,
+                  contact_distance: float, area: float, via_belt: bool = False) -> np.ndarray:
+    """One row of the ground-point table (layout ``kernel.BP_*``)."""
+    row = np.zeros(K.N_BP)
+    row[K.BP_VIA_BELT] = 1.0 if via_belt else 0.0
+    row[K.BP_SIDE], row[K.BP_C0], row[K.BP_C1], row[K.BP_LAM] = side, c0, c1, lam
+    row[K.BP_OFF0:K.BP_OFF0 + 3] = off0
+    row[K.BP_OFF1:K.BP_OFF1 + 3] = off1
+    row[K.BP_X], row[K.BP_AREA] = contact_distance, area
+    return row
 
 
 def _parallel(d: np.ndarray) -> np.ndarray:
