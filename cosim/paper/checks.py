@@ -110,18 +110,23 @@ class SpeedHold:
         self.speed_ref, self.gain, self.limit = speed_ref, gain, limit
         self.feedforward = feedforward
 
-    def torque(self, speed: float) -> float:
-        """Sprocket torque for the measured speed [N·m]."""
-        t = self.feedforward + self.gain * (self.speed_ref - speed)
+    def torque(self, speed: float, load_share: float = 1.0) -> float:
+        """Sprocket torque for the measured speed [N·m], with ``load_share`` (0–1) of the
+        feedforward."""
+        t = load_share * self.feedforward + self.gain * (self.speed_ref - speed)
         return float(min(max(t, -self.limit), self.limit))
 
 
 def _run(veh: Any, duration: float, dt: float, controller: SpeedHold, drawbar: float = 0.0,
-         record: Callable[[Any, dict[str, float]], None] | None = None) -> dict[str, float]:
+         record: Callable[[Any, dict[str, float]], None] | None = None,
+         ramp_s: float = 0.0) -> dict[str, float]:
+    """Step with the speed hold; the drawbar load and its feedforward rise linearly over
+    ``ramp_s`` [s] from the start of this run."""
     out = veh.outputs()
-    for _ in range(round(duration / dt)):
-        torque = controller.torque(out["speed"])
-        out = veh.step(dt, _inputs(torque, torque, drawbar))
+    for k in range(round(duration / dt)):
+        share = min(1.0, (k + 1) * dt / ramp_s) if ramp_s > 0.0 else 1.0
+        torque = controller.torque(out["speed"], share)
+        out = veh.step(dt, _inputs(torque, torque, share * drawbar))
         out = dict(out, torque=torque)
         if record is not None:
             record(veh, out)
@@ -381,7 +386,8 @@ def terramechanics_comparison(out_dir: Path, cases: dict[str, Any] | None = None
                     acc["torque"].append(out["torque"])
                     acc["speed"].append(out["speed"])
 
-                _run(veh, c["run_s"] - c["average_s"], dt, ctrl, drawbar)
+                _run(veh, c["run_s"] - c["average_s"], dt, ctrl, drawbar,
+                     ramp_s=c["drawbar_ramp_s"])
                 _run(veh, c["average_s"], dt, ctrl, drawbar, record=record)
                 slip = float(np.mean(acc["slip"]))
                 traction = 2 * float(np.mean(acc["torque"])) / r_p

@@ -198,8 +198,9 @@ def _tangent(cu, cv, ru, du, dv, rd):
 
 
 @njit(cache=True)
-def belt_envelope(cu, cv, rad, force_u, force_v):
-    """Length of the convex hull of circles and the unit-tension force on each circle.
+def _gift_wrap_envelope(cu, cv, rad, force_u, force_v):
+    """Length of the convex hull of circles and the unit-tension force on each circle, by
+    gift wrapping (any layout).
 
     Parameters
     ----------
@@ -263,6 +264,105 @@ def belt_envelope(cu, cv, rad, force_u, force_v):
 
 
 
+@njit(cache=True)
+def _ordered_envelope(cu, cv, rad, force_u, force_v):
+    """:func:`belt_envelope` for circles met in index order (travelling counter-clockwise),
+    some possibly inside the hull (a road wheel lifted off the belt): spans and arcs without
+    the search. A circle where the belt would turn the wrong way is dropped until none is
+    left; the result is then checked (every circle inside every span line). Returns -1.0 when
+    the check fails, for the caller to fall back to gift wrapping."""
+    m = cu.shape[0]
+    act = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        act[i] = i
+    n = m
+    du = np.empty(m)
+    dv = np.empty(m)
+    span = np.empty(m)
+    for _ in range(m):
+        for q in range(n):
+            i = act[q]
+            j = act[(q + 1) % n]
+            lx = cu[j] - cu[i]
+            ly = cv[j] - cv[i]
+            dist = math.sqrt(lx * lx + ly * ly)
+            dr = rad[j] - rad[i]
+            if dist <= abs(dr):
+                return -1.0
+            sb = dr / dist  # the tangent turns the centre line by -β, sin β = dr / dist
+            cb = math.sqrt(1.0 - sb * sb)
+            ex = lx / dist
+            ey = ly / dist
+            du[q] = ex * cb + ey * sb
+            dv[q] = -ex * sb + ey * cb
+            span[q] = dist * cb
+        worst = -1
+        worst_cross = -1e-12
+        for q in range(n if n > 2 else 0):
+            h = (q - 1) % n
+            cross = du[h] * dv[q] - dv[h] * du[q]
+            dot = du[h] * du[q] + dv[h] * dv[q]
+            if cross < worst_cross and dot > 0.0:  # a right turn: the circle is inside
+                worst = q
+                worst_cross = cross
+        if worst < 0:
+            break
+        for q in range(worst, n - 1):
+            act[q] = act[q + 1]
+        n -= 1
+    # every circle inside every span line (the outward normal is on the right of travel)
+    for q in range(n):
+        i = act[q]
+        nu = dv[q]
+        nv = -du[q]
+        line = nu * cu[i] + nv * cv[i] + rad[i]
+        for k in range(m):
+            if nu * cu[k] + nv * cv[k] + rad[k] > line + 1e-9:
+                return -1.0
+    length = 0.0
+    force_u[:] = 0.0
+    force_v[:] = 0.0
+    for q in range(n):
+        i = act[q]
+        j = act[(q + 1) % n]
+        h = (q - 1) % n
+        turn = math.atan2(du[h] * dv[q] - dv[h] * du[q], du[h] * du[q] + dv[h] * dv[q])
+        if turn < 0.0:
+            turn += 2.0 * math.pi
+        length += span[q] + rad[i] * turn
+        force_u[i] += du[q]
+        force_v[i] += dv[q]
+        force_u[j] -= du[q]
+        force_v[j] -= dv[q]
+    return length
+
+
+@njit(cache=True)
+def belt_envelope(cu, cv, rad, force_u, force_v):
+    """Length of the convex hull of circles and the unit-tension force on each circle.
+
+    The usual layout (all circles on the hull, in index order) is taken directly; any other
+    (a road wheel lifted inside the hull) by gift wrapping.
+
+    Parameters
+    ----------
+    cu, cv, rad : float64[m]
+        Circle centres in the side plane, u = −x (rearward), v = z [m], and belt radii [m].
+    force_u, force_v : float64[m]
+        Out: force on each circle per newton of tension, d_out − d_in (0 off the hull).
+
+    Returns
+    -------
+    float
+        Envelope length [m] (spans plus arcs).
+    """
+    length = _ordered_envelope(cu, cv, rad, force_u, force_v)
+    if length < 0.0:
+        length = _gift_wrap_envelope(cu, cv, rad, force_u, force_v)
+    return length
+
+
+
 # Small dense products as plain loops: numba sends ``@`` to BLAS, whose per-call overhead
 # (~1 µs) dominates 3x3 algebra; these compile to a few dozen instructions.
 @njit(cache=True)
@@ -318,6 +418,18 @@ def _tmv(m, v):
     return (m[0, 0] * v[0] + m[0, 1] * v[1] + m[0, 2] * v[2],
             m[1, 0] * v[0] + m[1, 1] * v[1] + m[1, 2] * v[2],
             m[2, 0] * v[0] + m[2, 1] * v[1] + m[2, 2] * v[2])
+
+
+@njit(cache=True, inline="always")
+def _tmtv(m, v):
+    return (m[0, 0] * v[0] + m[1, 0] * v[1] + m[2, 0] * v[2],
+            m[0, 1] * v[0] + m[1, 1] * v[1] + m[2, 1] * v[2],
+            m[0, 2] * v[0] + m[1, 2] * v[1] + m[2, 2] * v[2])
+
+
+@njit(cache=True, inline="always")
+def _dot3(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @njit(cache=True, inline="always")
@@ -390,25 +502,6 @@ def _solve_spd(M, f):
             v -= M[k, i] * f[k]
         f[i] = v / M[i, i]
     return f
-
-
-@njit(cache=True)
-def _scatter_child(M, f, col, Jl, Ja, mass, Iw, Fb, Tb):
-    """Add one child body's mass matrix and force terms (columns 0..5 and ``col``):
-    M += m Jlᵀ Jl + Jaᵀ Iw Ja,  f += Jlᵀ Fb + Jaᵀ Tb."""
-    IJ = np.empty((3, 7))
-    for r in range(3):
-        for c in range(7):
-            IJ[r, c] = Iw[r, 0] * Ja[0, c] + Iw[r, 1] * Ja[1, c] + Iw[r, 2] * Ja[2, c]
-    for i in range(7):
-        gi = i if i < 6 else col
-        f[gi] += (Jl[0, i] * Fb[0] + Jl[1, i] * Fb[1] + Jl[2, i] * Fb[2]
-                  + Ja[0, i] * Tb[0] + Ja[1, i] * Tb[1] + Ja[2, i] * Tb[2])
-        for j in range(7):
-            gj = j if j < 6 else col
-            M[gi, gj] += (mass * (Jl[0, i] * Jl[0, j] + Jl[1, i] * Jl[1, j]
-                                  + Jl[2, i] * Jl[2, j])
-                          + Ja[0, i] * IJ[0, j] + Ja[1, i] * IJ[1, j] + Ja[2, i] * IJ[2, j])
 
 
 @njit(cache=True)
@@ -590,6 +683,7 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
             x[js] = 0.0
             x[js + 1] = 0.0
             continue
+        row = soil_table[soil_index_point(px, py, patches)]
         en = ex[0] * nx + ex[1] * ny + ex[2] * nz
         tx, ty, tz = ex[0] - en * nx, ex[1] - en * ny, ex[2] - en * nz
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -601,7 +695,6 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         vny = vy + Om[2] * mx - Om[0] * mz
         vnz = vz + Om[0] * my - Om[1] * mx
         delta_dot = -(vnx * nx + vny * ny + vnz * nz)
-        row = soil_table[soil_index_point(px, py, patches)]
         # Lengthwise slip. On the run between the wheels the belt rolls under free wheels, so
         # its lengthwise position is set by the belt path to the sprocket, not by the wheel
         # under it: belt material at the point moves along u (towards the sprocket end) at
@@ -754,8 +847,10 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         hc_lat = h * c_lat
         for i in range(9):
             for j in range(9):
-                M[idx_l[i], idx_l[j]] += hc_l * g_l[i] * g_l[j]
-                M[idx_lat[i], idx_lat[j]] += hc_lat * g_lat[i] * g_lat[j]
+                if idx_l[i] >= idx_l[j]:
+                    M[idx_l[i], idx_l[j]] += hc_l * g_l[i] * g_l[j]
+                if idx_lat[i] >= idx_lat[j]:
+                    M[idx_lat[i], idx_lat[j]] += hc_lat * g_lat[i] * g_lat[j]
         D[D_SINK_SUM + s] += delta
         D[D_SINK_N + s] += 1.0
         D[D_NORMAL_SUM] += pa * nz + f_long * tz + f_lat * lz
@@ -776,15 +871,19 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         for i in range(7):
             if fu[i] == 0.0 and fv[i] == 0.0:
                 continue
-            fw = _mv(R, np.array([-tension * fu[i], 0.0, tension * fv[i]]))
+            fw = _tmv(R, (-tension * fu[i], 0.0, tension * fv[i]))
             if i == 0 or i == 6:
-                hub = rc + _mv(R, hubs[s, 0 if i == 0 else 1])
-                Fc += fw
-                Tc += _cross(hub - rc, fw)
+                o = _tmv(R, _tv(hubs[s, 0 if i == 0 else 1], 0))
+                tq = _tcross(o, fw)
+                for j in range(3):
+                    Fc[j] += fw[j]
+                    Tc[j] += tq[j]
             else:
                 a = 5 * s + i - 1
-                arm_F[a] += fw
-                arm_T[a] += _cross(wheel_w[a] - com_w[a], fw)
+                tq = _tcross(_tsub(_tv(wheel_w[a], 0), _tv(com_w[a], 0)), fw)
+                for j in range(3):
+                    arm_F[a, j] += fw[j]
+                    arm_T[a, j] += tq[j]
 
     # Suspension: torsion bars, stops and dampers act on the arm coordinates only (internal).
     q_th = np.zeros(N_ARMS)
@@ -797,11 +896,13 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         elif th < A[a, A_BUMP_R]:
             q += A[a, A_BUMP_KR] * (A[a, A_BUMP_R] - th) - A[a, A_BUMP_C] * thd
         if A[a, A_HAS_DAMPER] > 0.0:
-            lever = _roty(th, A[a, A_DAMP_ARM:A_DAMP_ARM + 3])
-            e = A[a, A_PIVOT:A_PIVOT + 3] + lever - A[a, A_DAMP_CH:A_DAMP_CH + 3]
-            e = e / math.sqrt(_dot(e, e))
+            lever = _troty(th, _tv(A[a], A_DAMP_ARM))
+            ex_ = A[a, A_PIVOT] + lever[0] - A[a, A_DAMP_CH]
+            ez_ = A[a, A_PIVOT + 2] + lever[2] - A[a, A_DAMP_CH + 2]
+            ey_ = A[a, A_PIVOT + 1] + lever[1] - A[a, A_DAMP_CH + 1]
+            inv = 1.0 / math.sqrt(ex_ * ex_ + ey_ * ey_ + ez_ * ez_)
             # d(length)/dθ = e · (y × lever) in the chassis frame.
-            dl = e[0] * lever[2] - e[2] * lever[0]
+            dl = (ex_ * lever[2] - ez_ * lever[0]) * inv
             force = np.interp(dl * thd, damp_v, damp_f[a])
             q -= force * dl
         q_th[a] = q
@@ -824,12 +925,9 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
     f[0:3] += Fc
     f[3:6] += _mtv(R, Tc)
 
-    Jl = np.zeros((3, 7))
-    Ja = np.zeros((3, 7))
-    Iw = np.empty((3, 3))
-    Jb = np.empty(3)
-    Fb = np.empty(3)
-    Tb = np.empty(3)
+    # Mass matrix (lower triangle: all the Cholesky solve reads) and velocity-product terms
+    # of the arms and track drives, from their Jacobians written out by block:
+    # arm linear velocity [I | -[ρ]x R | ey x d], angular [0 | R | ey], ω in body axes.
     for a in range(N_ARMS):
         th = x[X_TH + a]
         thd = x[X_THD + a]
@@ -837,62 +935,77 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         pw = _tv(pivot_w[a], 0)
         rho = _tsub(cw, rct)
         d = _tsub(cw, pw)
-        # linear Jacobian: [I | -[rho]x R | ey x d]; angular: [0 | R | ey]
-        for i in range(3):
-            for j in range(3):
-                Jl[i, j] = 1.0 if i == j else 0.0
-                Ja[i, j] = 0.0
-                Ja[i, 3 + j] = R[i, j]
-        for j in range(3):
-            Jl[0, 3 + j] = -(rho[1] * R[2, j] - rho[2] * R[1, j])
-            Jl[1, 3 + j] = -(rho[2] * R[0, j] - rho[0] * R[2, j])
-            Jl[2, 3 + j] = -(rho[0] * R[1, j] - rho[1] * R[0, j])
         ed = _tcross(eyt, d)
-        for i in range(3):
-            Jl[i, 6] = ed[i]
-            Ja[i, 6] = eyt[i]
-        # arm inertia in world axes: Rb diag(J) Rbᵀ with Rb = R Ry(θ)
+        m = A[a, A_MASS]
+        # arm inertia about its mass centre in chassis axes: Ry(θ) diag(J) Ry(θ)ᵀ
         c = math.cos(th)
         sn = math.sin(th)
-        Jb[0] = A[a, A_J]
-        Jb[1] = A[a, A_J + 1]
-        Jb[2] = A[a, A_J + 2]
-        for i in range(3):
-            rb0 = R[i, 0] * c - R[i, 2] * sn
-            rb2 = R[i, 0] * sn + R[i, 2] * c
-            for j in range(3):
-                sb0 = R[j, 0] * c - R[j, 2] * sn
-                sb2 = R[j, 0] * sn + R[j, 2] * c
-                Iw[i, j] = rb0 * Jb[0] * sb0 + R[i, 1] * Jb[1] * R[j, 1] + rb2 * Jb[2] * sb2
+        j0 = A[a, A_J]
+        j1 = A[a, A_J + 1]
+        j2 = A[a, A_J + 2]
+        i00 = c * c * j0 + sn * sn * j2
+        i02 = c * sn * (j2 - j0)
+        i22 = sn * sn * j0 + c * c * j2
         om_b = _tadd(omt, _tsc(thd, eyt))
         ddot = _tcross(om_b, d)
         rhodot = _tadd(_tcross(omt, _tsub(pw, rct)), ddot)
         c_lin = _tadd(_tcross(omt, rhodot),
                       _tsc(thd, _tadd(_tcross(_tcross(omt, eyt), d), _tcross(eyt, ddot))))
         c_ang = _tsc(thd, _tcross(omt, eyt))
-        m = A[a, A_MASS]
-        i_c = _tmv(Iw, c_ang)
-        i_om = _tmv(Iw, om_b)
+        # world inertia products I v = R I_b Rᵀ v
+        cb = _tmtv(R, c_ang)
+        i_c = _tmv(R, (i00 * cb[0] + i02 * cb[2], j1 * cb[1], i02 * cb[0] + i22 * cb[2]))
+        ob = _tmtv(R, om_b)
+        i_om = _tmv(R, (i00 * ob[0] + i02 * ob[2], j1 * ob[1], i02 * ob[0] + i22 * ob[2]))
         gyro = _tcross(om_b, i_om)
+        Fb = (arm_F[a, 0] - m * c_lin[0], arm_F[a, 1] - m * c_lin[1],
+              arm_F[a, 2] - m * c_lin[2])
+        Tb = (arm_T[a, 0] - i_c[0] - gyro[0], arm_T[a, 1] - i_c[1] - gyro[1],
+              arm_T[a, 2] - i_c[2] - gyro[2])
+        rb = _tmtv(R, rho)
+        cbv = _tmtv(R, ed)
+        col = 6 + a
         for i in range(3):
-            Fb[i] = arm_F[a, i] - m * c_lin[i]
-            Tb[i] = arm_T[a, i] - i_c[i] - gyro[i]
-        _scatter_child(M, f, 6 + a, Jl, Ja, m, Iw, Fb, Tb)
-        f[6 + a] += q_th[a]
+            M[i, i] += m
+            bcol = _tcross((R[0, i], R[1, i], R[2, i]), rho)  # -ρ x R[:, i]
+            for j in range(3):
+                M[3 + i, j] += m * bcol[j]
+            M[col, i] += m * ed[i]
+        rr = rb[0] * rb[0] + rb[1] * rb[1] + rb[2] * rb[2]
+        M[3, 3] += m * (rr - rb[0] * rb[0]) + i00
+        M[4, 3] += -m * rb[1] * rb[0]
+        M[4, 4] += m * (rr - rb[1] * rb[1]) + j1
+        M[5, 3] += -m * rb[2] * rb[0] + i02
+        M[5, 4] += -m * rb[2] * rb[1]
+        M[5, 5] += m * (rr - rb[2] * rb[2]) + i22
+        rc_ = _tcross(rb, cbv)
+        M[col, 3] += m * rc_[0]
+        M[col, 4] += m * rc_[1] + j1
+        M[col, 5] += m * rc_[2]
+        M[col, col] += m * (ed[0] * ed[0] + ed[1] * ed[1] + ed[2] * ed[2]) + j1
+        fw = _tmtv(R, _tadd(_tcross(rho, Fb), Tb))
+        for i in range(3):
+            f[i] += Fb[i]
+            f[3 + i] += fw[i]
+        f[col] += _dot3(ed, Fb) + _dot3(eyt, Tb) + q_th[a]
 
-    Jl[:, :] = 0.0
+    # track drives: axial inertia about the chassis y axis (body axis 1)
     for s in range(2):
         psid = x[X_PSID + s]
+        jd = P[P_JDRIVE + s]
+        col = 16 + s
+        om_b = _tadd(omt, _tsc(psid, eyt))
+        c_ang = _tsc(psid, _tcross(omt, eyt))
+        i_c = _tsc(jd * _dot3(eyt, c_ang), eyt)
+        gyro = _tcross(om_b, _tsc(jd * _dot3(eyt, om_b), eyt))
+        Tb = (-i_c[0] - gyro[0], -i_c[1] - gyro[1], -i_c[2] - gyro[2])
+        M[4, 4] += jd
+        M[col, 4] += jd
+        M[col, col] += jd
+        fw = _tmtv(R, Tb)
         for i in range(3):
-            for j in range(3):
-                Ja[i, j] = 0.0
-                Ja[i, 3 + j] = R[i, j]
-                Iw[i, j] = P[P_JDRIVE + s] * ey[i] * ey[j]
-            Ja[i, 6] = ey[i]
-        om_b = Om + psid * ey
-        Tb = -_mv(Iw, psid * _cross(Om, ey)) - _cross(om_b, _mv(Iw, om_b))
-        _scatter_child(M, f, 16 + s, Jl, Ja, 0.0, Iw, np.zeros(3), Tb)
-        f[16 + s] += q_psi[s]
+            f[3 + i] += fw[i]
+        f[col] += _dot3(eyt, Tb) + q_psi[s]
 
     u = np.empty(N_DOF)
     u[0:3] = x[X_V:X_V + 3]

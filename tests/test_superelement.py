@@ -1,0 +1,165 @@
+"""Super-element internals: belt envelope, lower-run layout, lumping, firm-ground friction and
+the pitch mode the lower-run model was built to get right.
+
+The vehicle API of both fidelities is tested in ``test_vehicle_fidelities.py``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from fmus.tracked_vehicle.model import create_vehicle
+from fmus.tracked_vehicle.soil.laws import point_stresses
+from fmus.tracked_vehicle.soil.library import load_soil
+from fmus.tracked_vehicle.soil.parameters import soil_table
+from fmus.tracked_vehicle.superelement import kernel as K
+from fmus.tracked_vehicle.superelement.model import _firm_ground_as_janosi
+
+GRAVITY = 9.80665
+
+
+@pytest.fixture(scope="module")
+def unsettled():
+    return create_vehicle(fidelity="superelement", soil="asphalt", settle=False)
+
+
+def design_circles(veh, side=0):
+    wheel_ch = np.array([veh._A[a, K.A_PIVOT:K.A_PIVOT + 3] + veh._A[a, K.A_WHEEL:K.A_WHEEL + 3]
+                         for a in range(K.N_ARMS)])
+    cu, cv, rad = np.zeros(7), np.zeros(7), np.zeros(7)
+    K._belt_circles(side, wheel_ch, veh._hubs, veh._P, cu, cv, rad)
+    return cu, cv, rad
+
+
+def test_envelope_of_two_equal_circles_is_the_closed_form():
+    """Two circles of radius r, centres d apart: 2 d + 2 π r; unit forces ±2 along the line."""
+    cu, cv, rad = np.array([0.0, 1.5]), np.array([0.0, 0.0]), np.array([0.3, 0.3])
+    fu, fv = np.zeros(2), np.zeros(2)
+    length = K.belt_envelope(cu, cv, rad, fu, fv)
+    assert length == pytest.approx(2 * 1.5 + 2 * math.pi * 0.3, rel=1e-12)
+    assert np.allclose(fu, [2.0, -2.0], atol=1e-12) and np.allclose(fv, 0.0, atol=1e-12)
+
+
+def test_ordered_envelope_matches_gift_wrapping(unsettled):
+    """The direct path (circles in order, lifted wheels dropped) equals the general search on
+    random wheel displacements, or declines and leaves it to the search."""
+    cu, cv, rad = design_circles(unsettled)
+    rng = np.random.default_rng(7)
+    taken = 0
+    for _ in range(500):
+        u2, v2 = cu.copy(), cv.copy()
+        u2[1:6] += rng.normal(0.0, 0.01, 5)
+        v2[1:6] += rng.normal(0.0, 0.03, 5)  # wheels in jounce and rebound, some off the belt
+        f1u, f1v, f2u, f2v = (np.zeros(7) for _ in range(4))
+        direct = K._ordered_envelope(u2, v2, rad, f1u, f1v)
+        search = K._gift_wrap_envelope(u2, v2, rad, f2u, f2v)
+        assert K.belt_envelope(u2, v2, rad, np.zeros(7), np.zeros(7)) == pytest.approx(
+            search, abs=1e-12)
+        if direct < 0.0:
+            continue
+        taken += 1
+        assert direct == pytest.approx(search, abs=1e-12)
+        assert np.allclose(f1u, f2u, atol=1e-12) and np.allclose(f1v, f2v, atol=1e-12)
+    assert taken > 450  # the direct path is the usual one
+
+
+def test_lower_run_covers_the_contact_length(unsettled):
+    """Chord points between the wheels cover the first-to-last-wheel length at the track
+    width; the end spans lie above level ground at the design attitude."""
+    veh = unsettled
+    bp = veh._ground_points
+    chord = bp[:, K.BP_VIA_BELT] > 0
+    for side in (0, 1):
+        on_side = bp[:, K.BP_SIDE] == side
+        area = bp[chord & on_side, K.BP_AREA].sum()
+        assert area == pytest.approx(veh._P[K.P_B] * veh._contact_length, rel=1e-12)
+    pts = veh._ground_point_positions(np.zeros(K.N_ARMS))
+    lowest = pts[chord, 2].min()
+    assert np.allclose(pts[chord, 2], lowest, atol=1e-9)  # the run is level at design
+    assert (pts[~chord, 2] > lowest + 0.01).all()  # spans clear of the ground
+
+
+def test_lumping_keeps_the_vehicle_mass_and_puts_the_ground_run_on_the_wheels(unsettled):
+    """Lumped chassis + arms = vehicle mass; the links on the run (about contact length /
+    pitch per side) ride on the arms, not on the hull."""
+    veh = unsettled
+    total = veh._P[K.P_MASS] + veh._A[:, K.A_MASS].sum()
+    assert total == pytest.approx(veh.vehicle_mass, rel=1e-12)
+    d = veh.data
+    arm_wheel = d.road_arms.mass + d.road_wheels.mass
+    on_arms = veh._A[:, K.A_MASS].sum() - K.N_ARMS * arm_wheel
+    expected = 2 * veh._contact_length / d.track.pitch * d.track.link_mass
+    assert on_arms == pytest.approx(expected, rel=0.1)
+
+
+def test_firm_ground_rows_keep_the_pressure_and_saturate_at_coulomb():
+    """The rewritten asphalt row gives the firm law's penalty pressure and a friction that
+    builds up over the pad shear to μ p."""
+    firm = soil_table([load_soil("asphalt")])
+    row = _firm_ground_as_janosi(firm, 2.0e-3)[0]
+    delta, delta_dot = 5.0e-4, 0.01
+    p_firm = point_stresses(firm[0], 0.381, delta, delta_dot, 0.0, 0.0, 0.0, 0.0, 0.0)[0]
+    p, tau_small, _, _ = point_stresses(row, 0.381, delta, delta_dot, 1.0e-4, 0.0, 0.0, 0.0,
+                                        0.0)
+    assert p == pytest.approx(p_firm, rel=1e-12)
+    mu = load_soil("asphalt").firm_mu
+    assert -tau_small == pytest.approx(mu * p * (1 - math.exp(-0.05)), rel=1e-12)
+    tau_big = point_stresses(row, 0.381, delta, delta_dot, 0.1, 0.0, 0.0, 0.0, 0.0)[1]
+    assert -tau_big == pytest.approx(mu * p, rel=1e-9)
+
+
+def _release_frequency(mode: str) -> tuple[float, float]:
+    from cosim.paper.checks import _fit_mode, _kick
+
+    veh = create_vehicle(fidelity="superelement", soil="asphalt")
+    brakes = {"brake_torque_left": 2.0e4, "brake_torque_right": 2.0e4}
+    veh.step(0.1, brakes)
+    _kick(veh, 0.3 if mode == "bounce" else 0.0, 0.15 if mode == "pitch" else 0.0)
+    t, y = [], []
+    for _ in range(800):
+        out = veh.step(0.005, brakes)
+        t.append(veh.time)
+        y.append(out["z" if mode == "bounce" else "pitch"])
+    return _fit_mode(np.array(t), np.array(y))
+
+
+def test_pitch_mode_is_the_suspension_on_a_free_rolling_run():
+    """Braked release test on asphalt. The detailed model gives 0.54 Hz, ζ 0.25; a patch
+    turning with the hull, or shear tying the wheel centres to the ground, gave 0.95 Hz and
+    ζ 0.6. Accept 0.45–0.65 Hz and ζ below 0.35."""
+    f_n, zeta = _release_frequency("pitch")
+    assert 0.45 < f_n < 0.65
+    assert zeta < 0.35
+
+
+def test_bounce_mode_against_the_suspension_data():
+    """Bounce: suspension data predict 1.64 Hz for the hull alone; the super-element's sprung
+    mass also carries the links off the ground (+20 %): 1.3–1.6 Hz, ζ 0.2–0.45."""
+    f_n, zeta = _release_frequency("bounce")
+    assert 1.3 < f_n < 1.6
+    assert 0.2 < zeta < 0.45
+
+
+def test_traction_reaches_the_hull_through_the_sprocket_span():
+    """On sand the shear of the run balances the track drive: traction = (torque − J ψ̈) / R_p
+    − internal resistance, within 2 % (ψ̈ from the sprocket speed over the window)."""
+    veh = create_vehicle(fidelity="superelement", soil="lete_sand", initial_speed=2.0)
+    torque = 2500.0
+    inputs = {"sprocket_torque_left": torque, "sprocket_torque_right": torque,
+              "drawbar_force": 17.0e3}  # near steady speed
+    for _ in range(30):
+        veh.step(0.1, inputs)
+    w0, trac, speeds = veh.outputs()["sprocket_speed_left"], [], []
+    for _ in range(50):
+        out = veh.step(0.02, inputs)
+        trac.append(veh.diagnostics()["traction_left_N"])
+        speeds.append(out["sprocket_speed_left"])
+    psi_dd = (speeds[-1] - w0) / 1.0
+    rp = veh._P[K.P_RP]
+    v_t = float(np.mean(speeds)) * rp
+    f_int = (veh._P[K.P_FRES0] + veh._P[K.P_FRES1] * abs(v_t)) * veh._P[K.P_RES_WEIGHT]
+    expected = (torque - veh._P[K.P_JDRIVE] * psi_dd) / rp - f_int
+    assert np.mean(trac) == pytest.approx(expected, rel=0.02)
