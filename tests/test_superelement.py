@@ -163,3 +163,30 @@ def test_traction_reaches_the_hull_through_the_sprocket_span():
     f_int = (veh._P[K.P_FRES0] + veh._P[K.P_FRES1] * abs(v_t)) * veh._P[K.P_RES_WEIGHT]
     expected = (torque - veh._P[K.P_JDRIVE] * psi_dd) / rp - f_int
     assert np.mean(trac) == pytest.approx(expected, rel=0.02)
+
+
+def test_sprocket_pays_for_the_compaction_resistance():
+    """At a held speed on dry sand with no drawbar, the sprocket torque carries the internal
+    resistance plus the compaction resistance (within 3 %). Compaction is the soil's: a force
+    on the wheels (it would cost no torque if it acted on the belt like shear), and Bekker's
+    b k z^(n+1)/(n+1) at the run's entry sinkage is of the uniform-pressure closed form's
+    order (1–3 ×: the end wheels, carried by one chord each, sink deeper than the mean)."""
+    from cosim.paper.checks import SpeedHold, closed_forms
+
+    veh = create_vehicle(fidelity="superelement", soil="dry_sand_lll", initial_speed=2.0)
+    hold = SpeedHold(2.0, 2.0e4, 1.2e4)
+    out = veh.outputs()
+    torques, r_c = [], []
+    for k in range(300):
+        torque = hold.torque(out["speed"])
+        out = veh.step(0.01, {"sprocket_torque_left": torque, "sprocket_torque_right": torque})
+        if k >= 200:
+            torques.append(torque)
+            r_c.append(veh.diagnostics()["compaction_resistance_N"])
+    rp = veh._P[K.P_RP]
+    v_t = out["sprocket_speed_left"] * rp
+    f_int = 2 * (veh._P[K.P_FRES0] + veh._P[K.P_FRES1] * abs(v_t)) * veh._P[K.P_RES_WEIGHT]
+    assert 2 * np.mean(torques) / rp == pytest.approx(f_int + np.mean(r_c), rel=0.03)
+    closed = closed_forms("dry_sand_lll", veh.vehicle_mass * GRAVITY, veh._P[K.P_B],
+                          veh._contact_length)[1]
+    assert 1.0 < np.mean(r_c) / closed < 3.0

@@ -275,6 +275,15 @@ def fig8_ditch_spectrum(out_dir: Path, cases: dict[str, Any] | None = None) -> C
     csv_spec = _write_csv(out_dir / "fig8_spectrum.csv",
                           ("frequency_Hz", "amplitude_detailed_m_s2",
                            "amplitude_superelement_m_s2"), rows)
+    bands = third_octave_levels(f[keep], {"detailed": a_det, "superelement": a_sup},
+                                c["max_frequency_Hz"])
+    csv_bands = _write_csv(out_dir / "fig8_bands.csv",
+                           ("band_centre_Hz", "level_detailed_m_s2", "level_superelement_m_s2"),
+                           [(fc, ld, ls) for fc, ld, ls in zip(
+                               bands["centre"], bands["detailed"], bands["superelement"],
+                               strict=True)])
+    band_ratio = np.log10(np.asarray(bands["superelement"]) / np.asarray(bands["detailed"]))
+    band_low = np.asarray(bands["centre"]) <= c["band_split_Hz"]
     t_det, s_det = series["detailed"]
     t_sup, s_sup = series["superelement"]
     n = min(len(t_det), len(t_sup))
@@ -289,6 +298,13 @@ def fig8_ditch_spectrum(out_dir: Path, cases: dict[str, Any] | None = None) -> C
         "rms_log10_ratio_below_split": float(np.sqrt(np.mean(ratio[low] ** 2))),
         "rms_log10_ratio_above_split": float(np.sqrt(np.mean(ratio[~low] ** 2))),
         "band_split_Hz": c["band_split_Hz"],
+        "third_octave_rms_log10_ratio_below_split": float(
+            np.sqrt(np.mean(band_ratio[band_low] ** 2))),
+        "third_octave_rms_log10_ratio_above_split": float(
+            np.sqrt(np.mean(band_ratio[~band_low] ** 2))),
+        "third_octave_bands_within_factor_2_below_split": (
+            f"{int(np.sum(np.abs(band_ratio[band_low]) <= math.log10(2.0)))} of "
+            f"{int(np.sum(band_low))}"),
         "peak_vertical_acceleration_detailed_m_s2": float(
             np.abs(s_det["vertical_acceleration"]).max()),
         "peak_vertical_acceleration_superelement_m_s2": float(
@@ -318,7 +334,31 @@ def fig8_ditch_spectrum(out_dir: Path, cases: dict[str, Any] | None = None) -> C
     png = out_dir / "fig8_ditch_spectrum.png"
     fig.savefig(png, dpi=120)
     plt.close(fig)
-    return CaseResult("fig8", (csv_spec, csv_time, png), summary, time.perf_counter() - t0)
+    return CaseResult("fig8", (csv_spec, csv_bands, csv_time, png), summary,
+                      time.perf_counter() - t0)
+
+
+def third_octave_levels(freq: np.ndarray, amplitudes: dict[str, np.ndarray],
+                        f_max: float) -> dict[str, list[float]]:
+    """Energy sum of amplitude spectra in one-third-octave bands (IEC 61260 base-10 centres
+    10^(k/10) Hz, from 1 Hz up to ``f_max``), sqrt(Σ a²) per band [unit of a].
+
+    Bin-by-bin ratios of two short-record spectra scatter by a factor of ~2 even for
+    statistically alike signals; band levels compare the content, as ride-vibration practice
+    (ISO 2631) does. Bands holding no bin are skipped.
+    """
+    out: dict[str, list[float]] = {"centre": [], **{k: [] for k in amplitudes}}
+    k = 0
+    while 10 ** (k / 10) <= f_max * 10 ** (-1 / 20):
+        fc = 10 ** (k / 10)
+        inside = (freq >= fc * 10 ** (-1 / 20)) & (freq < fc * 10 ** (1 / 20))
+        k += 1
+        if not inside.any():
+            continue
+        out["centre"].append(round(fc, 3))
+        for name, a in amplitudes.items():
+            out[name].append(float(np.sqrt(np.sum(a[inside] ** 2))))
+    return out
 
 
 # --------------------------------------------------------------------------- terramechanics

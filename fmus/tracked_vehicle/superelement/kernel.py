@@ -20,6 +20,8 @@ relative to the hull). Each track is a force element:
 - belt tension from the envelope: the length of the convex hull of the sprocket, wheel and
   idler circles in the side plane, against its assembled length, through the tensioner and
   the track stretch in series; each circle on the hull is pulled by T(d_out − d_in);
+- the compaction resistance of the soil at the entry of the run (Bekker, from the run's own
+  sinkage), on the belt there;
 - the drive torque, the regularised brake and the internal track resistance on ψ.
 
 Equations of motion: M(q) u̇ = f(q, u) with u = (v_c world, ω_c body, θ̇[10], ψ̇[2]); M
@@ -42,6 +44,7 @@ from numba import njit
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
 from ..soil.laws import point_stresses
+from ..soil.parameters import F_K_C, F_K_PHI, F_N
 from ..terrain.kernel import ray_to_surface, soil_index_point
 
 # Recompile when the soil laws or the terrain kernel change, not only this file.
@@ -127,7 +130,8 @@ BP_OFF1 = 7  # 7..9 the same on c1 [m]
 BP_X = 10  # contact distance from the front of the ground contact (shear transport) [m]
 BP_AREA = 11  # ground-face area the point stands for [m^2]
 BP_VIA_BELT = 12  # 1.0: on the run between wheels (lengthwise shear along the belt path)
-N_BP = 13
+BP_ENTRY = 13  # +1: first point of the run going forward, -1: going backward, 0: neither
+N_BP = 14
 
 # Drive end of each track drive[side, ...]: the span from the end road wheel to the sprocket.
 DR_ARM = 0  # arm index of the road wheel next to the sprocket
@@ -145,9 +149,11 @@ D_WHEEL_LOAD = 6  # 6..15 patch normal force per wheel [N]
 D_NORMAL_SUM = 16  # total normal ground force, world z [N]
 D_TRACTION = 17  # 17..18 shear force along the heading per side [N]
 D_PENETRATION_MAX = 19  # deepest sinkage [m]
-N_D = 20
+D_COMPACTION = 20  # 20..21 compaction resistance per side [N]
+N_D = 22
 
 SLIP_FD_STEP = 1.0e-4  # slip-velocity step of the finite-difference shear derivative [m/s]
+RESISTANCE_V_EPS = 0.05  # speed over which a resistance's direction turns at standstill [m/s]
 
 
 @njit(cache=True)
@@ -737,8 +743,23 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         pa = p * area
         f_long = area * tau_l
         f_lat = area * tau_lat
+        f_comp = 0.0
+        entry = BP[k, BP_ENTRY]
+        if entry != 0.0:
+            v_run = vx * tx + vy * ty + vz * tz
+            if entry * v_run > 0.0:
+                # Compaction resistance (Bekker): the level run has no inclined entry where
+                # the soil is pressed down, so its work per metre of travel, b ∫p dz =
+                # b k z^(n+1)/(n+1) at the run's sinkage, acts against the motion at its first
+                # point. It is the rearward part of the pressure on that entry: a normal force,
+                # carried by the wheels like the pressure (so the sprocket must pay for it).
+                n_exp = row[F_N]
+                k_soil = row[F_K_C] / b + row[F_K_PHI]
+                r_c = b * k_soil * delta ** (n_exp + 1.0) / (n_exp + 1.0)
+                f_comp = -r_c * math.tanh(v_run / RESISTANCE_V_EPS)
+                D[D_COMPACTION + s] += r_c
         # carried by the two carriers: normal, sideways and (off the run) lengthwise shear
-        f_in = 0.0 if via_belt else f_long
+        f_in = (0.0 if via_belt else f_long) + f_comp
         fx = pa * nx + f_in * tx + f_lat * lx
         fy = pa * ny + f_in * ty + f_lat * ly
         fz = pa * nz + f_in * tz + f_lat * lz
@@ -853,7 +874,7 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
                     M[idx_lat[i], idx_lat[j]] += hc_lat * g_lat[i] * g_lat[j]
         D[D_SINK_SUM + s] += delta
         D[D_SINK_N + s] += 1.0
-        D[D_NORMAL_SUM] += pa * nz + f_long * tz + f_lat * lz
+        D[D_NORMAL_SUM] += pa * nz + (f_long + f_comp) * tz + f_lat * lz
         D[D_TRACTION + s] += f_long
         D[D_PENETRATION_MAX] = max(D[D_PENETRATION_MAX], delta)
 
@@ -911,7 +932,7 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
     for s in range(2):
         q_psi[s] += inputs[s]
         f_int = (P[P_FRES0] + P[P_FRES1] * abs(v_t[s])) * P[P_RES_WEIGHT]
-        q_psi[s] -= P[P_RP] * f_int * math.tanh(v_t[s] / 0.05)
+        q_psi[s] -= P[P_RP] * f_int * math.tanh(v_t[s] / RESISTANCE_V_EPS)
         brake = max(inputs[2 + s], 0.0)
         if brake > 0.0:
             w = x[X_PSID + s]

@@ -430,7 +430,12 @@ class SuperelementVehicle:
                                               x_from + (1 - lam) * span * (x_from > 0),
                                               P[K.P_B] * span / end_n))
         self._drive = drive
-        return np.array(rows, dtype=np.float64)
+        table = np.array(rows, dtype=np.float64)
+        for s in range(N_SIDES):  # where the run meets new soil, going forward and backward
+            run = np.flatnonzero((table[:, K.BP_SIDE] == s) & (table[:, K.BP_VIA_BELT] > 0))
+            table[run[np.argmin(table[run, K.BP_X])], K.BP_ENTRY] = 1.0
+            table[run[np.argmax(table[run, K.BP_X])], K.BP_ENTRY] = -1.0
+        return table
 
     def _ground_point_positions(self, theta: np.ndarray) -> np.ndarray:
         """Chassis-frame positions of the ground points at arm angles ``theta`` [rad]."""
@@ -617,6 +622,7 @@ class SuperelementVehicle:
                 "max_sinkage_m": float(d[K.D_PENETRATION_MAX]),
                 "traction_left_N": float(d[K.D_TRACTION]),
                 "traction_right_N": float(d[K.D_TRACTION + 1]),
+                "compaction_resistance_N": float(d[K.D_COMPACTION] + d[K.D_COMPACTION + 1]),
                 "kinetic_energy_J": self._kinetic_energy()}
 
 

@@ -1,0 +1,57 @@
+"""Analysis helpers of the paper's checks (``cosim.paper.checks``) against known answers."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cosim.paper.checks import _fit_mode, closed_forms, third_octave_levels
+from cosim.report import amplitude_spectrum
+
+
+def test_third_octave_level_of_a_sinusoid_is_its_amplitude():
+    """A 2 m/s² sinusoid at 12.5 Hz (a band centre): its band holds ~all the energy; the
+    Hann window spreads it over three bins, whose energy sum is sqrt(1.5) A."""
+    t = np.arange(0, 4.0, 1e-3)
+    spec = amplitude_spectrum(t, 2.0 * np.sin(2 * math.pi * 12.5 * t))
+    keep = (spec.frequency > 0) & (spec.frequency <= 100)
+    bands = third_octave_levels(spec.frequency[keep], {"a": spec.amplitude[keep]}, 100.0)
+    i = int(np.argmax(bands["a"]))
+    assert bands["centre"][i] == pytest.approx(12.589, abs=1e-3)
+    assert bands["a"][i] == pytest.approx(2.0 * math.sqrt(1.5), rel=0.02)
+    others = np.delete(np.asarray(bands["a"]), i)
+    assert others.max() < 0.02 * bands["a"][i]
+
+
+def test_third_octave_centres_follow_iec_61260():
+    freq = np.linspace(0.25, 100, 400)
+    bands = third_octave_levels(freq, {"a": np.ones_like(freq)}, 100.0)
+    assert bands["centre"][:4] == [1.0, 1.259, 1.585, 1.995]
+    assert bands["centre"][-1] == pytest.approx(79.433, abs=1e-3)
+
+
+def test_fit_mode_recovers_a_damped_oscillation():
+    t = np.arange(0, 6.0, 0.005)
+    fn, zeta = 0.8, 0.2
+    wn = 2 * math.pi * fn
+    y = 0.02 * np.exp(-zeta * wn * t) * np.cos(wn * math.sqrt(1 - zeta**2) * t)
+    f_fit, z_fit = _fit_mode(t, y)
+    assert f_fit == pytest.approx(fn, rel=1e-3)
+    assert z_fit == pytest.approx(zeta, rel=1e-3)
+
+
+def test_closed_forms_of_wong():
+    """Uniform pressure sinkage solves p = k z^n; tractive effort tends to A c + W tan φ."""
+    from fmus.tracked_vehicle.soil.library import load_soil
+
+    weight, b, length = 1.1e5, 0.381, 2.67
+    z0, r_c, tractive = closed_forms("lete_sand", weight, b, length)
+    s = load_soil("lete_sand")
+    k = s.k_c / b + s.k_phi
+    assert k * z0**s.n == pytest.approx(weight / (2 * b * length), rel=1e-12)
+    assert r_c == pytest.approx(2 * b * k * z0 ** (s.n + 1) / (s.n + 1), rel=1e-12)
+    f_max = 2 * b * length * s.cohesion + weight * math.tan(s.phi)
+    assert tractive(1.0) == pytest.approx(f_max * (1 - s.K / length), rel=1e-3)
+    assert tractive(0.0) == 0.0
