@@ -456,7 +456,7 @@ class SuperelementVehicle:
 
     def _fastest_mode(self, soils: list[SoilParameters]) -> float:
         """Highest wheel-station angular frequency [rad/s]: a wheel on the ground under its
-        static load (contact stiffness of its patch) or on the jounce stop."""
+        static load (contact stiffness of its share of the run) or on the jounce stop."""
         A = self._A
         arm = A[:, K.A_WHEEL:K.A_WHEEL + 3]
         lever = np.hypot(arm[:, 0], arm[:, 2])
