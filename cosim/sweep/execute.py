@@ -290,9 +290,12 @@ def run_sweep(
     if pending:
         if run_function is None:
             run_function = functools.partial(simulate, vehicle_fmu=str(sweep_vehicle_fmu(out)))
-        records.update(_execute(pending, out, spec.metrics, run_function, scheduler,
-                                workers or spec.workers or default_workers(), progress,
-                                skipped, len(runs)))
+        executed = _execute(pending, out, spec.metrics, run_function, scheduler,
+                            workers or spec.workers or default_workers(), progress, skipped,
+                            len(runs))
+        # the records on disk are what a resume reads: the summary is made from them too
+        for run_id, record in executed.items():
+            records[run_id] = RunRecord.read(Path(record.out_dir)) or record
     ordered = [records[r.run_id] for r in runs]
     files = write_summary(ordered, out, [a.name for a in spec.axes], spec.metrics)
     limits = limit_table(ordered, spec)
@@ -377,7 +380,7 @@ def _execute(pending: list[RunSpec], out: Path, metrics: Sequence[str],
                                    key=f"sweep-run-{run.run_id}", pure=False, retries=0)
             futures[future.key] = (future, run, folder)
         for future in as_completed([f for f, _, _ in futures.values()]):
-            _, run, folder = futures[future.key]
+            _, run, folder = futures.pop(future.key)
             try:
                 record = RunRecord(**future.result())
             except Exception as exc:  # the worker died (KilledWorker) or lost the task
@@ -385,6 +388,9 @@ def _execute(pending: list[RunSpec], out: Path, metrics: Sequence[str],
                                    error=_crash_message(exc), out_dir=folder,
                                    metrics={name: float("nan") for name in metrics})
                 record.write()
+            # let the result go: a finished result held only by a worker that dies later
+            # would otherwise be computed again (and its record rewritten)
+            future.release()
             records[run.run_id] = record
             bar.advance(record.status)
     finally:
