@@ -205,21 +205,7 @@ def _tangent(cu, cv, ru, du, dv, rd):
 
 @njit(cache=True)
 def _gift_wrap_envelope(cu, cv, rad, force_u, force_v):
-    """Length of the convex hull of circles and the unit-tension force on each circle, by
-    gift wrapping (any layout).
-
-    Parameters
-    ----------
-    cu, cv, rad : float64[m]
-        Circle centres in the side plane, u = −x (rearward), v = z [m], and belt radii [m].
-    force_u, force_v : float64[m]
-        Out: force on each circle per newton of tension, d_out − d_in (0 off the hull).
-
-    Returns
-    -------
-    float
-        Envelope length [m] (spans plus arcs).
-    """
+    """:func:`belt_envelope` by gift wrapping, for any layout of the circles."""
     m = cu.shape[0]
     force_u[:] = 0.0
     force_v[:] = 0.0
