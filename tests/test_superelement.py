@@ -190,3 +190,23 @@ def test_sprocket_pays_for_the_compaction_resistance():
     closed = closed_forms("dry_sand_lll", veh.vehicle_mass * GRAVITY, veh._P[K.P_B],
                           veh._contact_length)[1]
     assert 1.0 < np.mean(r_c) / closed < 3.0
+
+
+def test_surge_on_the_pads_is_damped():
+    """Braked on asphalt, a surge kick rings at ~10 Hz (hull on the pads' shear stiffness).
+    The pads' hysteresis (3 ms) gives ζ ~ 0.1: the 5–20 Hz envelope falls below 40 % from
+    0.1 s to 0.5 s (ζ 0.02 without it: ~55 %)."""
+    from scipy.signal import butter, filtfilt, hilbert
+
+    veh = create_vehicle(fidelity="superelement", soil="asphalt")
+    brakes = {"brake_torque_left": 2.0e4, "brake_torque_right": 2.0e4}
+    veh.step(0.1, brakes)
+    state = veh.get_state()
+    state.x[K.X_V] += 0.05
+    veh.set_state(state)
+    x = np.array([veh.step(0.002, brakes)["x"] for _ in range(300)])
+    b, a = butter(4, [5 / 250, 20 / 250], btype="band")
+    envelope = np.abs(hilbert(filtfilt(b, a, x - x[0])))
+    spectrum = np.abs(np.fft.rfft(filtfilt(b, a, x - x[0])))
+    assert 7.0 < np.fft.rfftfreq(x.size, 0.002)[np.argmax(spectrum)] < 13.0
+    assert envelope[250] / envelope[50] < 0.4

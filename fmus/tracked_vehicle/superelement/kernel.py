@@ -44,7 +44,15 @@ from numba import njit
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
 from ..soil.laws import point_stresses
-from ..soil.parameters import F_K_C, F_K_PHI, F_N
+from ..soil.parameters import (
+    F_COHESION,
+    F_FIRM_MU,
+    F_K_C,
+    F_K_PHI,
+    F_K_SHEAR,
+    F_N,
+    F_TAN_PHI,
+)
 from ..terrain.kernel import ray_to_surface, soil_index_point
 
 # Recompile when the soil laws or the terrain kernel change, not only this file.
@@ -94,7 +102,8 @@ P_R_IDLER = 22  # belt radius on the idler [m]
 P_R_WHEEL_BELT = 23  # belt radius on a road wheel [m]
 P_HULL_COM = 24  # 24..26 hull mass centre, relative to the lumped mass centre [m]
 P_RES_WEIGHT = 27  # weight carried per track for the internal resistance [N]
-N_P = 28
+P_PAD_TIME = 28  # firm ground: relaxation time of the pads' shear (hysteresis) [s]
+N_P = 29
 
 # Arm table columns A[arm, ...] (chassis frame, relative to the lumped mass centre).
 A_PIVOT = 0  # 0..2 pivot
@@ -717,8 +726,6 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
             x[js] = 0.0
             x[js + 1] = 0.0
             continue
-        x[js] = j_l
-        x[js + 1] = j_lat
         # One finite difference for both directions: the shear laws are separable in them
         # (Janosi) or isotropic with a negligible cross term near pure slip (firm friction).
         dv = SLIP_FD_STEP
@@ -726,6 +733,18 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
                              v_long + dv, v_lat + dv, 0.0)
         c_l = max(-(st2[1] - tau_l) / dv, 0.0) * area
         c_lat = max(-(st2[2] - tau_lat) / dv, 0.0) * area
+        if row[F_FIRM_MU] > 0.0:
+            # Firm ground (pads on a road): the pads' hysteresis, a Kelvin-Voigt damper on the
+            # shear displacement's rate (zero in steady rolling, where j is steady), within
+            # the Coulomb bound. Without it the hull's surge on the pads rings at ~10 Hz.
+            tau_max = row[F_COHESION] + p * row[F_TAN_PHI]
+            c_pad = tau_max / row[F_K_SHEAR] * P[P_PAD_TIME]
+            tau_l = min(max(tau_l - c_pad * (j_l - x[js]) / h, -tau_max), tau_max)
+            tau_lat = min(max(tau_lat - c_pad * (j_lat - x[js + 1]) / h, -tau_max), tau_max)
+            c_l += c_pad * gain / h * area
+            c_lat += c_pad * gain / h * area
+        x[js] = j_l
+        x[js + 1] = j_lat
         pa = p * area
         f_long = area * tau_l
         f_lat = area * tau_lat

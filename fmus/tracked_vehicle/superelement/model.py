@@ -54,7 +54,8 @@ _STATE_KIND = 2  # tag of a super-element state image (the detailed model's imag
 _SETTLE_RELAX = 8.0  # [1/s] artificial damping rate while settling
 _SETTLE_MAX_TIME = 6.0  # [s] settle at most this much simulated time
 _SETTLE_KE_TOL = 1.0e-2  # [J] kinetic energy (relative to the ground) counted as at rest
-_MAY_BE_ZERO = ("resistance_per_speed", "resistance_at_rest", "points_per_end_span")
+_MAY_BE_ZERO = ("resistance_per_speed", "resistance_at_rest", "points_per_end_span",
+                "pad_relaxation_time")
 
 
 @dataclass(frozen=True)
@@ -77,6 +78,8 @@ class SuperelementParameters:
     pad_shear_displacement : float
         On firm ground: shear displacement of the track pads in which the friction builds up
         (Janosi K of the firm-ground shear) [m].
+    pad_relaxation_time : float
+        On firm ground: the pads' hysteresis as a Kelvin-Voigt time, damping / stiffness [s].
     max_internal_step : float
         Largest default internal step [s].
     step_times_frequency : float
@@ -90,6 +93,7 @@ class SuperelementParameters:
     resistance_per_speed: float
     brake_regularisation: float
     pad_shear_displacement: float
+    pad_relaxation_time: float
     max_internal_step: float
     step_times_frequency: float
 
@@ -117,6 +121,7 @@ def load_superelement_parameters(path: str | Path = SUPERELEMENT_DATA) -> Supere
         ("track_resistance", "coefficient_per_speed_s_per_m"): "resistance_per_speed",
         ("brake", "regularisation_speed_rad_per_s"): "brake_regularisation",
         ("firm_ground", "pad_shear_displacement_m"): "pad_shear_displacement",
+        ("firm_ground", "pad_relaxation_time_s"): "pad_relaxation_time",
         ("integration", "max_internal_step_s"): "max_internal_step",
         ("integration", "step_times_frequency"): "step_times_frequency",
     }
@@ -293,6 +298,7 @@ class SuperelementVehicle:
         P[K.P_HULL_COM:K.P_HULL_COM + 3] = -shift
         self._vehicle_mass = data.total_mass
         P[K.P_RES_WEIGHT] = 0.5 * self._vehicle_mass * GRAVITY
+        P[K.P_PAD_TIME] = params.pad_relaxation_time
         m_track = data.track.link_mass * np.array(data.track.n_links, dtype=float)
         rw = data.road_wheels
         idl = data.idler
