@@ -7,7 +7,10 @@ native code, the memory limit) is recorded as ``crashed`` by the client. On a lo
 the scheduler is told ``allowed-failures = 0``: the task whose worker died is not handed to
 the next worker (a deterministic crash would otherwise kill workers one after the other), the
 nanny restarts the worker, and the other runs go on. ``worker-saturation = 1`` keeps one
-task per single-threaded worker, so a dying worker takes no innocent queued run with it.
+task per single-threaded worker, but the scheduler can still count a run that was being
+handed to the dying worker (or whose result it held) as killed with it: so each run recorded
+``crashed`` is run once more, alone on the cluster, and keeps that record only if its worker
+dies again.
 
 Every run folder holds ``sweep_run.json`` (id, parameters, status, error, metrics, wall
 time), written last and atomically: a folder with that file is finished, and running the
@@ -393,6 +396,23 @@ def _execute(pending: list[RunSpec], out: Path, metrics: Sequence[str],
             future.release()
             records[run.run_id] = record
             bar.advance(record.status)
+        # tell a crash from a bystander: each crashed run once more, nothing else running
+        for run in pending:
+            if records[run.run_id].status != "crashed":
+                continue
+            folder = str(out / RUNS_DIR / run.run_id)
+            future = client.submit(execute_run, run, folder, tuple(metrics), run_function,
+                                   key=f"sweep-run-{run.run_id}-alone", pure=False, retries=0)
+            try:
+                records[run.run_id] = RunRecord(**future.result())
+            except Exception as exc:
+                record = RunRecord(run.run_id, dict(run.parameters), "crashed",
+                                   error=_crash_message(exc) + " (died again when run alone)",
+                                   out_dir=folder,
+                                   metrics={name: float("nan") for name in metrics})
+                record.write()
+                records[run.run_id] = record
+            future.release()
     finally:
         bar.close()
         if client is not None:
@@ -423,7 +443,7 @@ def _crash_message(exc: BaseException) -> str:
 
     if isinstance(exc, KilledWorker):
         return ("worker process died while running this point (segfault, os._exit or "
-                f"memory limit); not retried: {exc}")
+                f"memory limit): {exc}")
     return f"{type(exc).__name__}: {exc}"
 
 

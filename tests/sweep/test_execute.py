@@ -1,8 +1,9 @@
 """Sweep execution on a Dask LocalCluster: failures and crashes are recorded, resume skips.
 
 The crash test uses a fake run function that calls ``os._exit`` in its worker: the worker
-dies, the run is recorded ``crashed`` (not retried: allowed-failures = 0), the nanny
-restarts the worker and the other runs complete.
+dies (allowed-failures = 0: the task is not handed on), the nanny restarts the worker, the
+run is run once more alone, dies again and is recorded ``crashed``; the other runs complete,
+also one that the scheduler counted as killed with the dying worker.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ def test_failed_and_crashed_runs_are_recorded_and_the_rest_completes(tmp_path):
     assert "ValueError: x = 3.0 is not allowed here" in status[fake_runs.RAISES_AT].error
     assert status[fake_runs.CRASHES_AT].status == "crashed"
     assert "worker process died" in status[fake_runs.CRASHES_AT].error
+    assert "died again when run alone" in status[fake_runs.CRASHES_AT].error
     ok = [x for x, r in status.items() if r.status == "ok"]
     assert sorted(ok) == [1.0, 2.0, 5.0, 6.0]
     rows = _rows(out)

@@ -188,15 +188,6 @@ def _cross(a, b):
 
 
 @njit(cache=True)
-def _roty(theta, v):
-    """Rotate a chassis-frame vector about the chassis y axis by θ (θ > 0 lifts a trailing
-    arm's wheel: jounce)."""
-    c = math.cos(theta)
-    s = math.sin(theta)
-    return np.array([c * v[0] + s * v[2], v[1], -s * v[0] + c * v[2]])
-
-
-@njit(cache=True)
 def _tangent(cu, cv, ru, du, dv, rd):
     """Lower external tangent from circle (cu, cv, ru) to (du, dv, rd), circles on the left
     of the travel direction (counter-clockwise belt in the (u, v) = (−x, z) plane).
@@ -366,11 +357,6 @@ def belt_envelope(cu, cv, rad, force_u, force_v):
 
 # Small dense products as plain loops: numba sends ``@`` to BLAS, whose per-call overhead
 # (~1 µs) dominates 3x3 algebra; these compile to a few dozen instructions.
-@njit(cache=True)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
 @njit(cache=True)
 def _mv(m, v):
     out = np.empty(3)
