@@ -387,10 +387,7 @@ def _execute(pending: list[RunSpec], out: Path, metrics: Sequence[str],
             try:
                 record = RunRecord(**future.result())
             except Exception as exc:  # the worker died (KilledWorker) or lost the task
-                record = RunRecord(run.run_id, dict(run.parameters), "crashed",
-                                   error=_crash_message(exc), out_dir=folder,
-                                   metrics={name: float("nan") for name in metrics})
-                record.write()
+                record = _crashed(run, folder, metrics, _crash_message(exc))
             # let the result go: a finished result held only by a worker that dies later
             # would otherwise be computed again (and its record rewritten)
             future.release()
@@ -406,12 +403,8 @@ def _execute(pending: list[RunSpec], out: Path, metrics: Sequence[str],
             try:
                 records[run.run_id] = RunRecord(**future.result())
             except Exception as exc:
-                record = RunRecord(run.run_id, dict(run.parameters), "crashed",
-                                   error=_crash_message(exc) + " (died again when run alone)",
-                                   out_dir=folder,
-                                   metrics={name: float("nan") for name in metrics})
-                record.write()
-                records[run.run_id] = record
+                records[run.run_id] = _crashed(
+                    run, folder, metrics, _crash_message(exc) + " (died again when run alone)")
             future.release()
     finally:
         bar.close()
@@ -436,6 +429,14 @@ def _holds_fmu_packages(entry: str) -> bool:
         return any(Path(entry).glob("*_pkg/fmi_support"))
     except OSError:
         return False
+
+
+def _crashed(run: RunSpec, folder: str, metrics: Sequence[str], error: str) -> RunRecord:
+    """Write and return the record of a run whose worker died (the client's side)."""
+    record = RunRecord(run.run_id, dict(run.parameters), "crashed", error=error,
+                       out_dir=folder, metrics={name: float("nan") for name in metrics})
+    record.write()
+    return record
 
 
 def _crash_message(exc: BaseException) -> str:

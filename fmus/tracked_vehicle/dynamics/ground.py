@@ -119,11 +119,4 @@ def ground_forces(g, h, r, v, rot, ww, force, torque):
     link_soil_wrench(g.pos, g.rot, g.vel, g.omega, g.sub_offsets, g.sub_area, g.width_b,
                      g.soil_table, g.patches, g.kind, g.params, g.grid, g.grid_meta, h,
                      g.state, g.force, g.moment, g.pressure, g.sinkage)
-    for i in range(n):
-        b = g.links[i]
-        for a in range(3):
-            force[b, a] += g.force[i, a]
-            torque[b, a] += g.moment[i, a]
-            g.acc_force[i, a] += g.force[i, a]
-        for s in range(g.pressure.shape[1]):
-            g.acc_pressure[i, s] += g.pressure[i, s]
+    hold_ground_forces(g, force, torque)

@@ -41,6 +41,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
+from ..dynamics.rigid import apply_force
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
 from ..soil.laws import point_stresses
@@ -56,7 +57,8 @@ from ..soil.parameters import (
 from ..terrain.kernel import ray_to_surface, soil_index_point
 
 # Recompile when the soil laws or the terrain kernel change, not only this file.
-_install_stamped_cache(Path(__file__).parent, (*KERNEL_SOURCES, "superelement/kernel.py"))
+_install_stamped_cache(Path(__file__).parent,
+                       (*KERNEL_SOURCES, "dynamics/rigid.py", "superelement/kernel.py"))
 
 N_ARMS = 10
 N_DOF = 18  # 6 chassis + 10 arms + 2 track drives
@@ -433,6 +435,14 @@ def _put(out, i, t):
     out[i, 2] = t[2]
 
 
+@njit(cache=True, inline="always")
+def _push_arm(arm_F, arm_T, wheel_w, com_w, a, fx, fy, fz):
+    """Add a force [N] acting at arm ``a``'s wheel centre (lever from the arm's mass
+    centre)."""
+    apply_force(a, wheel_w[a, 0] - com_w[a, 0], wheel_w[a, 1] - com_w[a, 1],
+                wheel_w[a, 2] - com_w[a, 2], fx, fy, fz, arm_F, arm_T)
+
+
 @njit(cache=True)
 def _belt_circles(s, wheel_ch, hubs, P, cu, cv, rad):
     """Belt circles of side ``s`` in the side plane (u = −x, v = z): sprocket, the five
@@ -594,22 +604,29 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
     for i in range(6):
         idx_l[i] = i
         idx_lat[i] = i
-    # the end span to the sprocket, per side: tangent points S (hull) and W (end wheel)
+    # the end span to the sprocket, per side: its direction e from the tangent point on the
+    # end wheel to the one on the sprocket S, S's lever and velocity, the end wheel's lever
+    # and its velocity per arm rate (ey × (W − pivot))
     e_end = np.zeros((2, 3))
-    sp_w = np.zeros((2, 3))
+    sp_lever = np.zeros((2, 3))
     v_sp = np.zeros((2, 3))
+    w_lever = np.zeros((2, 3))
+    w_rate = np.zeros((2, 3))
     for s in range(2):
         ae = int(drive[s, DR_ARM])
         o_s = _tmv(R, _tv(drive[s], DR_SPROCKET))
         o_w = _tmv(R, _tv(drive[s], DR_WHEEL))
-        for i in range(3):
-            sp_w[s, i] = rc[i] + o_s[i]
-            e_end[s, i] = sp_w[s, i] - wheel_w[ae, i] - o_w[i]
         v_s = _tadd(vct, _tcross(omt, o_s))
+        rate = _tcross(eyt, _tsub(_tv(wheel_w[ae], 0), _tv(pivot_w[ae], 0)))
+        for i in range(3):
+            e_end[s, i] = rc[i] + o_s[i] - wheel_w[ae, i] - o_w[i]
+            sp_lever[s, i] = o_s[i]
+            v_sp[s, i] = v_s[i]
+            w_lever[s, i] = wheel_w[ae, i] - rc[i]
+            w_rate[s, i] = rate[i]
         en_ = math.sqrt(e_end[s, 0] ** 2 + e_end[s, 1] ** 2 + e_end[s, 2] ** 2)
         for i in range(3):
             e_end[s, i] /= en_
-            v_sp[s, i] = v_s[i]
     for k in range(BP.shape[0]):
         s = int(BP[k, BP_SIDE])
         c0 = int(BP[k, BP_C0])
@@ -758,15 +775,7 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
             c = c0 if e == 0 else c1
             w = 1.0 - lam if e == 0 else lam
             if c >= 0:
-                arm_F[c, 0] += w * fx
-                arm_F[c, 1] += w * fy
-                arm_F[c, 2] += w * fz
-                ax = wheel_w[c, 0] - com_w[c, 0]
-                ay = wheel_w[c, 1] - com_w[c, 1]
-                az = wheel_w[c, 2] - com_w[c, 2]
-                arm_T[c, 0] += w * (ay * fz - az * fy)
-                arm_T[c, 1] += w * (az * fx - ax * fz)
-                arm_T[c, 2] += w * (ax * fy - ay * fx)
+                _push_arm(arm_F, arm_T, wheel_w, com_w, c, w * fx, w * fy, w * fz)
                 D[D_WHEEL_LOAD + c] += w * pa
         # hull: the hull carriers' share at their points, and the normal force's moment about
         # the wheel centres (through the weighted offsets m)
@@ -788,18 +797,9 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
         if via_belt:
             # lengthwise shear along the belt path: end wheel and sprocket tangent point
             f_u = us * f_long
-            bx, by, bz = f_u * dfx, f_u * dfy, f_u * dfz
-            arm_F[ae, 0] += bx
-            arm_F[ae, 1] += by
-            arm_F[ae, 2] += bz
-            ax = wheel_w[ae, 0] - com_w[ae, 0]
-            ay = wheel_w[ae, 1] - com_w[ae, 1]
-            az = wheel_w[ae, 2] - com_w[ae, 2]
-            arm_T[ae, 0] += ay * bz - az * by
-            arm_T[ae, 1] += az * bx - ax * bz
-            arm_T[ae, 2] += ax * by - ay * bx
+            _push_arm(arm_F, arm_T, wheel_w, com_w, ae, f_u * dfx, f_u * dfy, f_u * dfz)
             sx, sy, sz = f_u * e_end[s, 0], f_u * e_end[s, 1], f_u * e_end[s, 2]
-            ox, oy, oz = sp_w[s, 0] - rc[0], sp_w[s, 1] - rc[1], sp_w[s, 2] - rc[2]
+            ox, oy, oz = sp_lever[s, 0], sp_lever[s, 1], sp_lever[s, 2]
             Fc[0] += sx
             Fc[1] += sy
             Fc[2] += sz
@@ -807,16 +807,12 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
             Tc[1] += oz * sx - ox * sz
             Tc[2] += ox * sy - oy * sx
             # d(v_long)/dω (body): us R^T [(W - rc) × (u - e) + (S - rc) × e]
-            wx, wy, wz = wheel_w[ae, 0] - rc[0], wheel_w[ae, 1] - rc[1], wheel_w[ae, 2] - rc[2]
+            wx, wy, wz = w_lever[s, 0], w_lever[s, 1], w_lever[s, 2]
             cx = us * (wy * dfz - wz * dfy + oy * e_end[s, 2] - oz * e_end[s, 1])
             cy = us * (wz * dfx - wx * dfz + oz * e_end[s, 0] - ox * e_end[s, 2])
             cz = us * (wx * dfy - wy * dfx + ox * e_end[s, 1] - oy * e_end[s, 0])
-            dxp = wheel_w[ae, 0] - pivot_w[ae, 0]
-            dyp = wheel_w[ae, 1] - pivot_w[ae, 1]
-            dzp = wheel_w[ae, 2] - pivot_w[ae, 2]
             idx_l[6] = 6 + ae
-            g_l[6] = us * (dfx * (ey[1] * dzp - ey[2] * dyp) + dfy * (ey[2] * dxp - ey[0] * dzp)
-                           + dfz * (ey[0] * dyp - ey[1] * dxp))
+            g_l[6] = us * (dfx * w_rate[s, 0] + dfy * w_rate[s, 1] + dfz * w_rate[s, 2])
             g_l[7] = 0.0
         else:
             cx = ry * tz - rz * ty
@@ -891,11 +887,7 @@ def tree_step(x, h, inputs, P, A, hubs, damp_v, damp_f, BP, drive, kind, tparams
                     Fc[j] += fw[j]
                     Tc[j] += tq[j]
             else:
-                a = 5 * s + i - 1
-                tq = _tcross(_tsub(_tv(wheel_w[a], 0), _tv(com_w[a], 0)), fw)
-                for j in range(3):
-                    arm_F[a, j] += fw[j]
-                    arm_T[a, j] += tq[j]
+                _push_arm(arm_F, arm_T, wheel_w, com_w, 5 * s + i - 1, fw[0], fw[1], fw[2])
 
     # Suspension: torsion bars, stops and dampers act on the arm coordinates only (internal).
     q_th = np.zeros(N_ARMS)

@@ -391,8 +391,7 @@ class SuperelementVehicle:
         face = data.track.ground_face_height  # pitch line to ground face [m]
         rows = []
         drive = np.zeros((N_SIDES, K.N_DR))
-        wheels = A[:, K.A_PIVOT:K.A_PIVOT + 3] + A[:, K.A_WHEEL:K.A_WHEEL + 3]
-        self._contact_length = 0.0
+        wheels = self._wheel_centres(np.zeros(K.N_ARMS))
         for s in range(N_SIDES):
             arms = [N_WHEELS_PER_SIDE * s + i for i in range(N_WHEELS_PER_SIDE)]
             arms.sort(key=lambda a: -wheels[a, 0])  # front to rear
@@ -410,8 +409,7 @@ class SuperelementVehicle:
             # spans from the front and rear wheel up to the hull circle on that end
             radius = (P[K.P_R_SPROCKET], P[K.P_R_IDLER])
             end = sorted(range(2), key=lambda c: -hubs[s, c, 0])  # front circle first
-            for circle, arm, x_from in ((end[0], arms[0], 0.0),
-                                        (end[1], arms[-1], self._contact_length)):
+            for circle, arm, rear in ((end[0], arms[0], False), (end[1], arms[-1], True)):
                 hub = hubs[s, circle]
                 r_hub = radius[circle] + face
                 r_wheel = drop
@@ -432,8 +430,9 @@ class SuperelementVehicle:
                     drive[s, K.DR_WHEEL:K.DR_WHEEL + 3] = on_wheel
                 for k in range(end_n):
                     lam = (k + 0.5) / end_n
-                    rows.append(_ground_point(s, -1, arm, lam, on_hub, on_wheel,
-                                              x_from + (1 - lam) * span * (x_from > 0),
+                    # contact distance: behind the run for the rear span, none ahead of it
+                    x_pt = self._contact_length + (1 - lam) * span if rear else 0.0
+                    rows.append(_ground_point(s, -1, arm, lam, on_hub, on_wheel, x_pt,
                                               P[K.P_B] * span / end_n))
         self._drive = drive
         table = np.array(rows, dtype=np.float64)
@@ -443,21 +442,25 @@ class SuperelementVehicle:
             table[run[np.argmax(table[run, K.BP_X])], K.BP_ENTRY] = -1.0
         return table
 
+    def _wheel_centres(self, theta: np.ndarray) -> np.ndarray:
+        """Chassis-frame wheel centres of the ten arms at arm angles ``theta`` [rad]."""
+        A = self._A
+        w = A[:, K.A_WHEEL:K.A_WHEEL + 3]
+        c, sn = np.cos(theta), np.sin(theta)
+        turned = np.stack([c * w[:, 0] + sn * w[:, 2], w[:, 1], -sn * w[:, 0] + c * w[:, 2]],
+                          axis=1)
+        return A[:, K.A_PIVOT:K.A_PIVOT + 3] + turned
+
     def _ground_point_positions(self, theta: np.ndarray) -> np.ndarray:
         """Chassis-frame positions of the ground points at arm angles ``theta`` [rad]."""
-        A, bp = self._A, self._ground_points
+        bp = self._ground_points
+        wheels = self._wheel_centres(theta)
         out = np.zeros((bp.shape[0], 3))
         for col, off, weight in ((K.BP_C0, K.BP_OFF0, 1.0 - bp[:, K.BP_LAM]),
                                  (K.BP_C1, K.BP_OFF1, bp[:, K.BP_LAM])):
-            for k in range(bp.shape[0]):  # construction only
-                a = int(bp[k, col])
-                base = np.zeros(3)
-                if a >= 0:
-                    c, sn = math.cos(theta[a]), math.sin(theta[a])
-                    w = A[a, K.A_WHEEL:K.A_WHEEL + 3]
-                    base = A[a, K.A_PIVOT:K.A_PIVOT + 3] + np.array(
-                        [c * w[0] + sn * w[2], w[1], -sn * w[0] + c * w[2]])
-                out[k] += weight[k] * (base + bp[k, off:off + 3])
+            arm = bp[:, col].astype(int)
+            base = np.where((arm >= 0)[:, None], wheels[arm], 0.0)  # hull points: offset only
+            out += weight[:, None] * (base + bp[:, off:off + 3])
         return out
 
     def _fastest_mode(self, soils: list[SoilParameters]) -> float:
