@@ -150,7 +150,8 @@ def test_packed_arrays_unpack_to_the_named_model_and_ground(terrain):
         assert back._fields == model._fields
         for name in model._fields:
             _same(getattr(back, name), getattr(model, name), name)
-    for name in ("kind", "params", "grid", "grid_meta", "patches", "soil_table", "memory"):
+    for name in ("kind", "params", "grid", "grid_meta", "patches", "soil_table", "memory",
+                 "top"):
         _same(getattr(back_ground, name), getattr(ground, name), name)
     with pytest.raises(ValueError, match=r"TreeModel\.arm_pivot"):
         K.pack_model(model._replace(arm_pivot=model.arm_pivot[:-1]))

@@ -193,3 +193,33 @@ def test_strings_are_not_silently_converted():
     with pytest.raises(ParameterError) as err:
         T.ditch(start=0.0, length="5", depth=0.2)
     assert err.value.field == "length"
+
+
+@pytest.mark.parametrize("terrain", [
+    T.flat(height=0.3),
+    T.ditch(start=6.0, length=5.0, depth=0.2),
+    T.ditch(start=6.0, length=5.0, depth=0.2, ramp=0.3),
+    T.step(position=1.0, height=0.3),
+    T.step(position=1.0, height=-0.15, ramp=0.1),
+    T.profile([(0.0, 0.0), (1.0, 0.4), (2.0, 0.4), (2.2, 0.1), (3.0, 0.1)], slope_out=-0.5,
+              fillet=0.5),
+    T.bump(position=2.0, radius=0.3, fillet=0.01),
+    T.washboard(amplitude=0.025, wavelength=0.8, start=5.0, end=45.0),
+    T.raster(RNG.normal(0.0, 0.05, (40, 9)), x0=-5.0, y0=-2.0, dx=0.5, dy=0.5),
+], ids=["flat", "ditch", "ditch-ramp", "step-up", "step-down", "profile", "bump", "washboard",
+        "raster"])
+def test_height_bound_is_above_every_height_and_reached(terrain):
+    """Terrain.height_bound, the kernels' early-out for points above the ground: no height
+    of the surface reaches it, and it is the highest height (within its margin and the
+    sampling) where the surface has one."""
+    x = np.linspace(-5.0, 50.0, 550001)
+    z = np.concatenate([terrain.height(x, y) for y in np.linspace(-2.0, 2.0, 9)])
+    bound = terrain.height_bound()
+    assert np.all(z < bound)
+    assert bound - z.max() < 1e-4
+
+
+def test_height_bound_is_infinite_where_the_surface_climbs_without_end():
+    assert T.tilted(T.flat(), grade_percent=5.0).height_bound() == math.inf
+    assert T.profile([(0.0, 0.0), (1.0, 0.1)], slope_out=0.1).height_bound() == math.inf
+    assert T.profile([(0.0, 0.0)], slope_in=-0.1).height_bound() == math.inf

@@ -406,7 +406,9 @@ class Ground(NamedTuple):
     ``params``, ``grid``, ``grid_meta``, see :meth:`~..terrain.Terrain.kernel_args`), the soil
     ``patches`` and the ``soil_table`` rows (row 0: the default soil); the ground memory
     ``field`` (:class:`~..terrain.memory_kernel.GroundField`), read and written when
-    ``memory`` is True (the paper's per-contact ground otherwise)."""
+    ``memory`` is True (the paper's per-contact ground otherwise); ``top``, a height the
+    surface nowhere reaches [m] (:meth:`~..terrain.Terrain.height_bound`; ``inf`` when the
+    surface has none): a ground point above it cannot touch the ground."""
 
     kind: int
     params: np.ndarray
@@ -416,6 +418,7 @@ class Ground(NamedTuple):
     soil_table: np.ndarray
     field: tuple
     memory: bool
+    top: float
 
 
 class Kinematics(NamedTuple):
@@ -613,12 +616,6 @@ def rotation_into(q, a):
 
 
 @njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
-
-
-@njit(cache=True)
 def _tangent(cu, cv, ru, du, dv, rd):
     """Lower external tangent from circle (cu, cv, ru) to (du, dv, rd), circles on the left
     of the travel direction (counter-clockwise belt in the (u, v) = (−x, z) plane).
@@ -803,14 +800,6 @@ def belt_envelope_into(cu, cv, rad, force_u, force_v, scratch):
 # Small dense products as plain loops: numba sends ``@`` to BLAS, whose per-call overhead
 # (~1 µs) dominates 3x3 algebra; these compile to a few dozen instructions.
 @njit(cache=True)
-def _mv(m, v):
-    out = np.empty(3)
-    for i in range(3):
-        out[i] = m[i, 0] * v[0] + m[i, 1] * v[1] + m[i, 2] * v[2]
-    return out
-
-
-@njit(cache=True)
 def _mtv(m, v):
     out = np.empty(3)
     for i in range(3):
@@ -969,7 +958,9 @@ class Scratch(NamedTuple):
     ``cv``, ``rad`` and their unit-tension forces ``fu``, ``fv`` (m), with the envelope's
     work arrays ``env_order``, ``env_du``, ``env_dv``, ``env_span`` (m); the coordinates'
     rates ``u`` (n + 8); the ground memory's last tile looked up ``tile`` (3, see
-    :func:`~..terrain.memory_kernel.read_near`)."""
+    :func:`~..terrain.memory_kernel.read_near`); per side the belt tension an end span
+    needed ``tension`` (2, −1 until found) and per arm the run's sinkage under an end wheel
+    ``end_depth`` (n)."""
 
     spans: EndSpans
     g_l: np.ndarray
@@ -987,6 +978,8 @@ class Scratch(NamedTuple):
     env_span: np.ndarray
     u: np.ndarray
     tile: np.ndarray
+    tension: np.ndarray
+    end_depth: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -1012,7 +1005,8 @@ def new_scratch(n, m):
     return Scratch(spans, np.zeros(9), np.zeros(9), np.zeros(9, dtype=np.int64),
                    np.zeros(9, dtype=np.int64), np.zeros(m), np.zeros(m), np.zeros(m),
                    np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.int64), np.zeros(m),
-                   np.zeros(m), np.zeros(m), np.zeros(n + 8), np.zeros(3, dtype=np.int64))
+                   np.zeros(m), np.zeros(m), np.zeros(n + 8), np.zeros(3, dtype=np.int64),
+                   np.zeros(2), np.zeros(n))
 
 
 def work_size(n: int, m: int) -> tuple[int, int]:
@@ -1021,7 +1015,7 @@ def work_size(n: int, m: int) -> tuple[int, int]:
     nd = n + 8
     kinematics = 9 + 7 * 3 + 5 * 3 * n
     loads = nd * nd + nd + 3 + 3 + 2 * 3 * n + 2 + n
-    scratch = 5 * 6 + 9 + 9 + 8 * m + nd
+    scratch = 5 * 6 + 9 + 9 + 8 * m + nd + 2 + n
     return kinematics + loads + scratch, 9 + 9 + m + 3
 
 
@@ -1074,12 +1068,14 @@ def _work_at(pf, pi, f, i, n, m):
     env_dv, f = _cut(pf, f, m)
     env_span, f = _cut(pf, f, m)
     u, f = _cut(pf, f, nd)
+    tension, f = _cut(pf, f, 2)
+    end_depth, f = _cut(pf, f, n)
     idx_l, i = _cut(pi, i, 9)
     idx_lat, i = _cut(pi, i, 9)
     env_order, i = _cut(pi, i, m)
     tile, i = _cut(pi, i, 3)
     scratch = Scratch(spans, g_l, g_lat, idx_l, idx_lat, cu, cv, rad, fu, fv, env_order,
-                      env_du, env_dv, env_span, u, tile)
+                      env_du, env_dv, env_span, u, tile, tension, end_depth)
     return kin, loads, scratch
 
 
@@ -1088,9 +1084,9 @@ def pack_kernel(model: TreeModel, ground: Ground) -> tuple[np.ndarray, np.ndarra
 
     :func:`pack_model`'s arrays, then the ground's terrain and soil arrays (``params``,
     ``grid``, ``grid_meta``, ``patches``, ``soil_table``; their shapes and ``kind`` in the
-    int64 array), then room for the work arrays of :func:`work_size`, overwritten by every
-    step. One pair per vehicle: the work arrays make it the vehicle's own. The ground
-    memory's field stays apart (it grows and is restored).
+    int64 array) and its ``top``, then room for the work arrays of :func:`work_size`,
+    overwritten by every step. One pair per vehicle: the work arrays make it the vehicle's
+    own. The ground memory's field stays apart (it grows and is restored).
     """
     floats, ints = pack_model(model)
     terrain = (ground.params, ground.grid, ground.grid_meta, ground.patches, ground.soil_table)
@@ -1102,7 +1098,8 @@ def pack_kernel(model: TreeModel, ground: Ground) -> tuple[np.ndarray, np.ndarra
     shapes = [ground.params.size, *ground.grid.shape, ground.grid_meta.size,
               *ground.patches.shape, *ground.soil_table.shape]
     n_work, i_work = work_size(model.arm_mass.shape[0], model.belt_kind.shape[1])
-    return (np.concatenate([floats, *(np.ravel(a) for a in terrain), np.zeros(n_work)]),
+    return (np.concatenate([floats, *(np.ravel(a) for a in terrain), [float(ground.top)],
+                            np.zeros(n_work)]),
             np.concatenate([ints, np.array([ground.kind, *shapes], dtype=np.int64),
                             np.zeros(i_work, dtype=np.int64)]))
 
@@ -1123,7 +1120,8 @@ def unpack_kernel(pf, pi, field_fields, memory):
     soil_table, f = _cut(pf, f, soil_r * soil_c)
     ground = Ground(kind, params, grid.reshape((grid_r, grid_c)), grid_meta,
                     patches.reshape((patch_r, patch_c)), soil_table.reshape((soil_r, soil_c)),
-                    GroundField(*field_fields), memory)
+                    GroundField(*field_fields), memory, pf[f])
+    f += 1
     kin, loads, scratch = _work_at(pf, pi, f, i, model.arm_mass.shape[0],
                                    model.belt_kind.shape[1])
     return model, ground, kin, loads, scratch
@@ -1366,7 +1364,7 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     pad_time, x_min = model.pad_relaxation_time, model.min_contact_distance
     kind, tparams, grid, gmeta = ground.kind, ground.params, ground.grid, ground.grid_meta
     patches, soil_table = ground.patches, ground.soil_table
-    field, memory = ground.field, ground.memory
+    field, memory, top = ground.field, ground.memory, ground.top
     M = loads.M
     n = model.arm_mass.shape[0]
     xpsid, xshear, upsi = x_psid(n), x_shear(n), u_psi(n)
@@ -1387,8 +1385,10 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     tile = scratch.tile
     tile[0] = NO_TILE
     e_end, sp_lever, v_sp = spans.e, spans.sp_lever, spans.v_sp
-    tension = np.full(2, -1.0)  # belt tension per side, found when an end span first needs it
-    end_depth = np.zeros(n)  # the run's sinkage under each end wheel (its points come first)
+    tension = scratch.tension  # belt tension per side, found when an end span first needs it
+    tension[:] = -1.0
+    end_depth = scratch.end_depth  # the run's sinkage under each end wheel (its points first)
+    end_depth[:] = 0.0
     w_lever, w_rate = spans.w_lever, spans.w_rate
     for k in range(side.shape[0]):
         s = side[k]
@@ -1404,9 +1404,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         mx = my = mz = 0.0  # weighted wheel-centre offsets that turn with the hull
         hx = hy = hz = 0.0  # weighted hull-point offsets
         wh = 0.0  # the hull carriers' weight
-        cpx = np.zeros(2)  # the two carrier points (the chord's ends), world
-        cpy = np.zeros(2)
-        cpz = np.zeros(2)
+        ax = ay = az = 0.0  # the two carrier points (the chord's ends), world: a (e = 0)
+        bx = by = bz = 0.0  # and b (e = 1); scalars, not arrays (no allocation per point)
         for e in range(2):
             c = carrier[k, e]
             w = weight[k, e]
@@ -1415,12 +1414,17 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             oy = R[1, 0] * o0 + R[1, 1] * o1 + R[1, 2] * o2
             oz = R[2, 0] * o0 + R[2, 1] * o1 + R[2, 2] * o2
             if c >= 0:
-                cpx[e] = wheel_w[c, 0] + ox
-                cpy[e] = wheel_w[c, 1] + oy
-                cpz[e] = wheel_w[c, 2] + oz
-                px += w * cpx[e]
-                py += w * cpy[e]
-                pz += w * cpz[e]
+                qx, qy, qz = wheel_w[c, 0] + ox, wheel_w[c, 1] + oy, wheel_w[c, 2] + oz
+            else:
+                qx, qy, qz = rc[0] + ox, rc[1] + oy, rc[2] + oz
+            if e == 0:
+                ax, ay, az = qx, qy, qz
+            else:
+                bx, by, bz = qx, qy, qz
+            px += w * qx
+            py += w * qy
+            pz += w * qz
+            if c >= 0:
                 vx += w * v_wheel[c, 0]
                 vy += w * v_wheel[c, 1]
                 vz += w * v_wheel[c, 2]
@@ -1431,12 +1435,6 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 my += w * oy
                 mz += w * oz
             else:
-                cpx[e] = rc[0] + ox
-                cpy[e] = rc[1] + oy
-                cpz[e] = rc[2] + oz
-                px += w * cpx[e]
-                py += w * cpy[e]
-                pz += w * cpz[e]
                 vx += w * (vc[0] + Om[1] * oz - Om[2] * oy)
                 vy += w * (vc[1] + Om[2] * ox - Om[0] * oz)
                 vz += w * (vc[2] + Om[0] * oy - Om[1] * ox)
@@ -1448,21 +1446,29 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 hz += w * oz
                 wh += w
         js = xshear + 2 * k
+        row = soil_table[soil_index_point(px, py, patches)]
+        # Ground memory (not on firm ground): the soil under the point keeps its rut and the
+        # largest depth it was loaded to (same point law as the detailed model's links).
+        remember = memory and row[F_FIRM_MU] <= 0.0
+        if pz > top:
+            # Above the highest ground (Ground.top, with a margin): the ray along u3 (upward)
+            # could only meet the surface below the point, a negative sinkage, and the rut is
+            # never negative; the same outcome as below, without the search (most end-span
+            # and wrap points on level ground).
+            if not remember:
+                x[js] = 0.0
+                x[js + 1] = 0.0
+            continue
         # The ground is sought along the chord's face normal u3, as a link's in the detailed
         # model; the sinkage is measured along the surface normal n (the soil law's and the
         # memory's depth).
-        tx, ty, tz, ux3, uy3, uz3, chord = chord_frame(cpx[0], cpy[0], cpz[0], cpx[1],
-                                                        cpy[1], cpz[1], ex, ey)
+        tx, ty, tz, ux3, uy3, uz3, chord = chord_frame(ax, ay, az, bx, by, bz, ex, ey)
         hit = ray_to_surface(px, py, pz, ux3, uy3, uz3, kind, tparams, grid, gmeta)
         nx, ny, nz = hit[4], hit[5], hit[6]
         facing = ux3 * nx + uy3 * ny + uz3 * nz
         delta = hit[0] * facing
         if facing < FACING_MIN:  # a face turned away from the surface cannot press it
             delta = -1.0
-        row = soil_table[soil_index_point(px, py, patches)]
-        # Ground memory (not on firm ground): the soil under the point keeps its rut and the
-        # largest depth it was loaded to (same point law as the detailed model's links).
-        remember = memory and row[F_FIRM_MU] <= 0.0
         rut = 0.0
         depth_prev = 0.0
         if remember:
@@ -2102,12 +2108,12 @@ def output_values(x, D, pitch_radius, hull_offset, track_y, slip_floor, out, n_a
     """
     xpsid, xacc, xwdot = x_psid(n_arms), x_acc(n_arms), x_wdot(n_arms)
     R = rotation(x[X_Q:X_Q + 4])
-    w = x[X_W:X_W + 3]
-    om = _mv(R, w)
-    off = _mv(R, hull_offset)
-    vel = x[X_V:X_V + 3] + _cross(om, off)
-    acc = (x[xacc:xacc + 3] + _cross(_mv(R, x[xwdot:xwdot + 3]), off)
-           + _cross(om, _cross(om, off)))
+    # 3-vectors as tuples (no allocation per call), the same float expressions as arrays
+    om = _tmv(R, _tv(x, X_W))
+    off = _tmv(R, hull_offset)
+    vel = _tadd(_tv(x, X_V), _tcross(om, off))
+    acc = _tadd(_tadd(_tv(x, xacc), _tcross(_tmv(R, _tv(x, xwdot)), off)),
+                _tcross(om, _tcross(om, off)))
     out[OUT_SPEED] = vel[0] * R[0, 0] + vel[1] * R[1, 0] + vel[2] * R[2, 0]
     for i in range(3):
         out[OUT_POSITION[i]] = x[X_R + i] + off[i]
@@ -2123,8 +2129,7 @@ def output_values(x, D, pitch_radius, hull_offset, track_y, slip_floor, out, n_a
         n_in = D[D_SINK_N + s]
         out[OUT_SINKAGE[s]] = D[D_SINK_SUM + s] / n_in if n_in > 0.0 else 0.0
         v_track = pitch_radius * x[xpsid + s]
-        lever = np.array([0.0, track_y[s], 0.0])
-        vs = x[X_V:X_V + 3] + _cross(om, _mv(R, lever))
+        vs = _tadd(_tv(x, X_V), _tcross(om, _tmv(R, (0.0, track_y[s], 0.0))))
         v_ground = vs[0] * R[0, 0] + vs[1] * R[1, 0] + vs[2] * R[2, 0]
         out[OUT_SLIP[s]] = (v_track - v_ground) / max(abs(v_track), slip_floor)
     if n_arms == N_ARMS:  # the generic ports, found by name

@@ -216,7 +216,8 @@ class SuperelementVehicle:
         self._rut_profile_starts = np.array([sl.start for sl in self._rut_slots.profile],
                                             dtype=np.int64)
         self._ground = K.Ground(*terrain.kernel_args(), terrain.patches, table,
-                                (memory or GroundMemory()).field, memory is not None)
+                                (memory or GroundMemory()).field, memory is not None,
+                                terrain.height_bound())
         self._field_fields = tuple(self._ground.field)  # see kernel.advance
         self._build(data, params)
         self.critical_step = 2.0 / self._fastest_mode(soils)
@@ -230,6 +231,8 @@ class SuperelementVehicle:
         self.internal_step = h
         self._hold = InputHold()
         self._out = np.zeros(len(self.output_names))
+        self._out[self._mass_slot] = self._vehicle_mass
+        self._constant_outputs = self._model_ports_constant()
         self._time = 0.0
         self._x = self._initial_state(tuple(options.initial_position), options.initial_yaw)
         self._diag = np.zeros(K.n_diagnostics(self._n_arms, N_SIDES * data.n_rollers))
@@ -733,7 +736,23 @@ class SuperelementVehicle:
         K.output_values(self._x, self._diag, self._model.pitch_radius,
                         self._hull_offset,
                         self._track_centre_y, SLIP_SPEED_FLOOR, self._out, self._n_arms)
-        self._out[self._mass_slot] = self._vehicle_mass
+        if self._constant_outputs is not None:  # the model's ports hold constants: the
+            out = self._constant_outputs.copy()  # kernel's written on a copy of them
+            n = len(self._kernel_names)
+            out.update(zip(self._kernel_names, self._out[:n].tolist(), strict=True))
+            return out
+        self._write_rut(self._out)
+        return dict(zip(self.output_names, self._out.tolist(), strict=True))
+
+    def _model_ports_constant(self) -> dict[str, float] | None:
+        """Every output port with the model's own (:data:`~.kernel.MODEL_OUTPUTS`) filled,
+        when those are constants (the mass, and no rut with the per-contact ground) and
+        follow the kernel's ports in ``output_names`` (None otherwise): a copy of it with the
+        kernel's values written in is a third the work of a new dict of all 72 ports."""
+        n_kernel = len(self.output_names) - len(K.MODEL_OUTPUTS)
+        self._kernel_names = self.output_names[:n_kernel]
+        if self.memory is not None or self.output_names[n_kernel:] != K.MODEL_OUTPUTS:
+            return None
         self._write_rut(self._out)
         return dict(zip(self.output_names, self._out.tolist(), strict=True))
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -13,6 +14,39 @@ def _frozen(array: np.ndarray, dtype: type = np.float64) -> np.ndarray:
     out = np.ascontiguousarray(array, dtype=dtype).copy()
     out.setflags(write=False)
     return out
+
+
+BOUND_MARGIN = 1.0e-9
+"""Added to :meth:`Terrain.height_bound` so that rounding in the surface formulas cannot
+reach above it [m]."""
+
+
+def _profile_rise(params: np.ndarray) -> float:
+    """Highest point of a ``PROFILE`` shape (kernel layout) [m]; ``inf`` if unbounded.
+
+    The polyline's highest vertex or segment end (a segment from vertex i runs at slope s_i
+    to the next vertex). A fillet alone does not rise above that: over its span the surface
+    is one parabola, convex at a concave kink (highest at the span's ends, on the polyline)
+    and below both lines at a convex one. Fillets that overlap (or segments that do not
+    meet) add up, so then each concave fillet's largest lift, (s_i − s_(i−1))·f_i/8, is
+    added to the bound.
+    """
+    h = kernel.HEADER
+    m = int(params[h])
+    slope_in = float(params[h + 1])
+    if m == 0:
+        return 0.0 if slope_in == 0.0 else math.inf
+    x, z, slope, fillet = np.asarray(params[h + 2:h + 2 + 4 * m],
+                                     dtype=np.float64).reshape(m, 4).T
+    if slope_in < 0.0 or slope[-1] > 0.0:
+        return math.inf  # climbs without bound before the first or after the last vertex
+    ends = z[:-1] + slope[:-1] * (x[1:] - x[:-1])
+    top = float(max(np.max(z), np.max(ends, initial=-math.inf)))
+    apart = bool(np.all(x[1:] - 0.5 * fillet[1:] >= x[:-1] + 0.5 * fillet[:-1]))
+    if apart and np.allclose(ends, z[1:], rtol=0.0, atol=1e-12):
+        return top
+    jumps = np.diff(np.concatenate([[slope_in], slope]))
+    return top + float(np.sum(np.maximum(jumps, 0.0) * fillet)) / 8.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +104,30 @@ class Terrain:
         """The same surface with other soil regions (see :attr:`patches`)."""
         return Terrain(self.kind, self.params, self.grid, self.grid_meta, patches, soil_names,
                        self.description)
+
+    def height_bound(self) -> float:
+        """A height the surface nowhere reaches [m]: its highest point plus ``BOUND_MARGIN``.
+
+        Exact for every kind from its parameters (no sampling): the base plane's z0 with the
+        kind's largest rise (a profile's highest vertex and segment end plus each concave
+        fillet's most, jump·f/8; a bump's crest; a washboard's 2A; a raster's highest
+        node, bilinear cells lie between their nodes). ``inf`` when the surface rises without
+        bound (a tilted base plane, a profile whose outer slope climbs outward). A kernel can
+        skip the ray search for a point above it (no penetration there).
+        """
+        p = self.params
+        if p[1] != 0.0 or p[2] != 0.0:
+            return math.inf
+        rise = 0.0
+        if self.kind == kernel.PROFILE:
+            rise = _profile_rise(p)
+        elif self.kind == kernel.BUMP:
+            rise = max(float(p[kernel.HEADER + 2]), 0.0)
+        elif self.kind == kernel.WASHBOARD:
+            rise = max(2.0 * float(p[kernel.HEADER]), 0.0)
+        elif self.kind == kernel.RASTER:
+            rise = float(np.max(self.grid))
+        return float(p[0]) + rise + BOUND_MARGIN
 
     def _surface(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
         xb, yb = np.broadcast_arrays(np.asarray(x, dtype=np.float64),
