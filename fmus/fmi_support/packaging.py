@@ -218,8 +218,10 @@ def _build(target: Path, model_identifier: str, packages: Mapping[str, Path],
         stage = tmp / "stage"
         pkg_root = stage / root
         pkg_root.mkdir(parents=True)
+        # the root's content must follow from its name alone (the FMI 2.0 and 3.0 FMUs share
+        # it): the package digest, not the version's build digest, goes into its text
         (pkg_root / "__init__.py").write_text(
-            f'"""Packages of the {model_identifier} FMU, build {digest}."""\n'
+            f'"""Packages of the {model_identifier} FMU, sources {package_digest}."""\n'
         )
         for name, folder in {**packages, "fmi_support": HERE}.items():
             for f in _files(Path(folder)):

@@ -98,3 +98,18 @@ def test_second_load_imports_from_the_stable_cache(tmp_path: Path, probe_case: F
     assert (root / ".complete").is_file()
     # numba wrote its cache beside the stable copy, so the next load finds it
     assert list((root / "probe" / "__pycache__").glob("*.nbi"))
+
+
+def test_the_fmi2_and_fmi3_fmus_of_a_model_hold_the_same_root_package(
+        probe_case: FmuCase, probe3_case: FmuCase) -> None:
+    """They share one copy in the code cache by name, so their content must be the same: a
+    differing one made every load of the other version replace the copy (and numba's cache
+    beside it), under the feet of processes still importing from it."""
+    def root_files(fmu: Path) -> dict[str, bytes]:
+        with zipfile.ZipFile(fmu) as z:
+            return {n.split("/", 1)[1]: z.read(n) for n in z.namelist()
+                    if n.startswith("resources/") and n.split("/")[1].endswith("_pkg")
+                    and not n.endswith("/") and "__pycache__" not in n}
+
+    two, three = root_files(probe_case.fmu), root_files(probe3_case.fmu)
+    assert two and two == three
