@@ -20,6 +20,7 @@ import os
 import shutil
 import subprocess
 import sys
+import uuid
 from pathlib import Path
 
 SIGNATURE_FILE = "compiled_for.txt"
@@ -60,6 +61,18 @@ def build_cache(root: str) -> Path:
     return Path(base) / root
 
 
+def _copy_whole(source: Path, dest: Path) -> None:
+    """Copy a file so that no reader ever sees it half-written: the FMI 2.0 and 3.0 builds of
+    one root (two test or sweep workers) keep and seed one folder at the same time, and numba
+    fails on a truncated index instead of recompiling."""
+    partial = dest.with_name(f".{dest.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}")
+    try:
+        shutil.copy2(source, partial)
+        os.replace(partial, dest)
+    finally:
+        partial.unlink(missing_ok=True)
+
+
 def seed(pkg_root: Path) -> int:
     """Copy the cache files kept for this root package (:func:`build_cache`) into the staged
     ``pkg_root``. Returns the number of files copied."""
@@ -69,7 +82,7 @@ def seed(pkg_root: Path) -> int:
         dest = pkg_root / f.relative_to(kept)
         if dest.parent.parent.is_dir():  # only beside sources that were staged
             dest.parent.mkdir(exist_ok=True)
-            shutil.copy2(f, dest)
+            _copy_whole(f, dest)
             n += 1
     return n
 
@@ -84,7 +97,7 @@ def keep(pkg_root: Path) -> int:
         for f in cache_files(pkg_root):
             dest = kept / f.relative_to(pkg_root)
             dest.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(f, dest)
+            _copy_whole(f, dest)
             n += 1
     except OSError:  # a read-only home: nothing to keep
         pass
