@@ -10,10 +10,10 @@ import sys
 from importlib import import_module
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 
 from . import __version__
+from .commands.console import LazyConsole
 
 app = typer.Typer(
     name="cosim",
@@ -39,7 +39,7 @@ _COMMAND_MODULES = (
     "cosim.commands.replay",
 )
 
-_err = Console(stderr=True, highlight=False)
+_err = LazyConsole(stderr=True)
 
 
 def _version(value: bool) -> None:

@@ -7,9 +7,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
-_out = Console(highlight=False, soft_wrap=True)
+from . import console
+
+_out = console.out
 
 
 def _paper(

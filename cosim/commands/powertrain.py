@@ -5,11 +5,12 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-_out = Console(highlight=False, soft_wrap=True)
+from . import console
+
+_out = console.out
 
 
 def _list_powertrains(

@@ -6,9 +6,10 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.console import Console
 
-_out = Console(highlight=False, soft_wrap=True)
+from . import console
+
+_out = console.out
 
 
 def _replay(

@@ -9,9 +9,10 @@ from typing import Annotated
 
 import numpy as np
 import typer
-from rich.console import Console
 
-_out = Console(highlight=False, soft_wrap=True)
+from . import console
+
+_out = console.out
 
 
 def _parse_loads(text: str) -> list[float]:

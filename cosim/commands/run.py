@@ -7,14 +7,15 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
+
+from . import console
 
 SCENARIOS_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 """The shipped scenario files (``scenarios/`` at the top of the repository)."""
 
-_out = Console(highlight=False, soft_wrap=True)
+_out = console.out
 
 _SET_HELP = "Override a scenario value, typed by the schema: --set master.stop_time=0.5"
 ScenarioArg = Annotated[
@@ -26,7 +27,7 @@ TrustOption = Annotated[bool, typer.Option(
     "(power-train factories, force elements). Only for files you trust.")]
 OverwriteOption = Annotated[bool, typer.Option(
     "--overwrite", help="Replace an earlier run in --out (its files are removed first)")]
-_err = Console(stderr=True, highlight=False, soft_wrap=True)
+_err = console.err
 
 
 def print_warnings(warnings: list[str]) -> None:

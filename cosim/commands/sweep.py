@@ -7,13 +7,13 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
 from ..sweep.expand import DEFAULT_MAX_RUNS
+from . import console
 from .run import TrustOption
 
-_out = Console(highlight=False, soft_wrap=True)
+_out = console.out
 _DRY_RUN_ROWS = 50
 
 

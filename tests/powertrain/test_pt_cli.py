@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 from cosim.cli import main
-from cosim.commands import powertrain as command
 
 
 def test_list_powertrains(capsys, monkeypatch) -> None:
-    # the module's console took its width from COLUMNS when first imported (by whichever
-    # test in this worker came first): set the console's own width
-    monkeypatch.setattr(command._out, "width", 200)
+    monkeypatch.setenv("COLUMNS", "200")  # the console is made at each print: it sees this
     assert main(["list", "powertrains"]) == 0
     out = capsys.readouterr().out
     for name in ("paper", "m113", "electric"):
