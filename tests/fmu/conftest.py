@@ -146,6 +146,12 @@ _VEHICLE_SLOW = (
     "test_bad_or_mistimed_step_is_refused[vehicle-0.0-nan-positive]",
     "test_reset_gives_the_same_run_again[vehicle]",
     "test_hosts_agree_with_fmpy_low_level[vehicle-fmpy_simulate]",
+    # the power train's variants of one check: each driver run starts python-control (~3 s
+    # of CPU); the probe runs every variant in the default run, the power train one of each
+    "test_non_finite_input_is_fmi2error_with_message[powertrain-inf]",
+    "test_non_finite_input_is_fmi2error_with_message[powertrain--inf]",
+    "test_bad_or_mistimed_step_is_refused[powertrain-0.0-0.0-positive]",
+    "test_bad_or_mistimed_step_is_refused[powertrain-0.0-nan-positive]",
 )
 
 
