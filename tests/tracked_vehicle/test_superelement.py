@@ -141,13 +141,18 @@ def test_bounce_mode_against_the_suspension_data():
     assert 0.2 < zeta < 0.45
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "open: after this session's merges (the wall contact's end spans and wrap points, "
-    "issue 15; LETE sand's unloading k_0, issue 12) the run's mean traction is 9155 N "
-    "against 8897 N from the sprocket balance (+2.9 %, tolerance 2 %); not yet traced"))
 def test_traction_reaches_the_hull_through_the_sprocket_span():
     """On sand the shear of the run balances the track drive: traction = (torque − J ψ̈) / R_p
-    − internal resistance, within 2 % (ψ̈ from the sprocket speed over the window)."""
+    − internal resistance (ψ̈ from the sprocket speed over the window), within 0.5 %.
+
+    The balance is the track drive's equation of motion, so it holds for the traction of every
+    internal step averaged over the window: on LETE sand the traction ripples at 80–110 Hz
+    (std 1.2 kN on 8.9 kN: its wheels behind the first ride the soil's stiff reloading line), and
+    a mean of one sample per 0.02 s communication step aliases that ripple (its 100 Hz onto the
+    mean): it read +2.9 %. Left out, and below 0.02 % (measured): the hull's pitch acceleration
+    on the drive inertia (J ω̇_y / R_p) and the implicit slip damping's step term. A shear
+    force that missed the track drive (an end span's, a wrap point's) would show beyond 0.5 %
+    (44 N)."""
     veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
                                         initial_speed=2.0))
     torque = 2500.0
@@ -155,18 +160,20 @@ def test_traction_reaches_the_hull_through_the_sprocket_span():
               "drawbar_force": 17.0e3}  # near steady speed
     for _ in range(30):
         veh.step(0.1, inputs)
+    h = veh.internal_step
+    steps = round(1.0 / h)
     w0, trac, speeds = veh.outputs()["sprocket_speed_left"], [], []
-    for _ in range(50):
-        out = veh.step(0.02, inputs)
+    for _ in range(steps):  # one internal step per call: every step's traction is seen
+        out = veh.step(h, inputs)
         trac.append(veh.diagnostics()["traction_left"])
         speeds.append(out["sprocket_speed_left"])
-    psi_dd = (speeds[-1] - w0) / 1.0
+    psi_dd = (speeds[-1] - w0) / (steps * h)
     m = veh._model
     rp = m.pitch_radius
     v_t = float(np.mean(speeds)) * rp
     f_int = (m.resistance_at_rest + m.resistance_per_speed * abs(v_t)) * m.resistance_weight
     expected = (torque - m.drive_inertia[0] * psi_dd) / rp - f_int
-    assert np.mean(trac) == pytest.approx(expected, rel=0.02)
+    assert np.mean(trac) == pytest.approx(expected, rel=0.005)
 
 
 def test_sprocket_pays_for_the_compaction_resistance():
