@@ -207,10 +207,7 @@ def cells() -> None:
         slips = []
         for cell in (base.cell, base.cell / 2):
             t0 = time.perf_counter()
-            # a finer cell needs (base.cell / cell)² times the tiles for the same ground: the
-            # first step lays the whole settled footprint, more than the data file's margin
-            scale = math.ceil((base.cell / cell) ** 2)
-            mem = GroundMemory(dataclasses.replace(base, cell=cell, margin=scale * base.margin))
+            mem = GroundMemory(dataclasses.replace(base, cell=cell))
             veh = create_vehicle(VehicleOptions(soil=soil, initial_speed=SPEED, ground_state=mem))
             r = _drive(veh, 6.0, 0.2)
             slips.append(r["slip"])

@@ -34,6 +34,8 @@ from fmus.tracked_vehicle.terrain.memory_kernel import (
     RUT_ACROSS_SAMPLES,
     RUT_BACK_SAMPLES,
     TILE,
+    missing_tiles_near,
+    write_many,
 )
 
 LINK = RigLink.default()
@@ -201,6 +203,34 @@ def test_field_grows_by_tiles_and_stays_within_budget():
     with pytest.raises(ParameterError, match="max_memory_MiB"):
         mem.write(far, np.array([[1.0, 0.0]] * 3), 0.001 * np.ones((3, 2)),
                   np.array([[0.01, 0.02, 0.0, 0.0]] * 3))
+
+
+def test_reservation_counts_the_tiles_a_box_still_lacks():
+    """ensure_room_near keeps free exactly the tiles not made yet near the points (or the
+    margin, if more): a box over 3 × 2 tiles lacks 6 on fresh ground, 5 once one is made,
+    and the pool then holds every write inside the box without overflowing."""
+    settings = MemorySettings(cell=0.0125, max_bytes=64 * TILE_BYTES, initial_tiles=1,
+                              margin=1)
+    mem = GroundMemory(settings)
+    side = TILE * 0.0125
+    corners = np.array([[0.0, 0.0, 9.0], [0.2 * side, 0.2 * side, 9.0],
+                        [2.8 * side, 1.8 * side, 9.0]])  # the first row is not in the group
+    rows = (slice(1, 3),)
+    grow = 0.1 * side
+    assert missing_tiles_near(mem.field, corners, 1, 3, grow) == 6
+    assert missing_tiles_near(mem.field, corners, 1, 1, grow) == 0
+    mem.write(np.array([[0.5 * side, 0.5 * side]]), np.array([[1.0, 0.0]]),
+              np.array([[0.001, 0.001]]), np.array([[0.01, 0.02, 0.0, 0.0]]))
+    assert missing_tiles_near(mem.field, corners, 1, 3, grow) == 5
+    assert mem.ensure_room_near(corners, rows, grow)
+    assert mem.field.coords.shape[0] - mem.n_tiles >= 5
+    assert not mem.ensure_room_near(corners, rows, grow)  # already room: the pool is kept
+    gx, gy = np.meshgrid(np.linspace(0.15, 2.85, 12) * side, np.linspace(0.15, 1.85, 8) * side)
+    pts = np.column_stack([gx.ravel(), gy.ravel()])
+    n = pts.shape[0]
+    write_many(mem.field, pts, np.tile([1.0, 0.0], (n, 1)), np.full((n, 2), 0.001),
+               np.tile([0.01, 0.02, 0.0, 0.0], (n, 1)), True)
+    assert mem.n_tiles == 6 and not mem.overflowed()
 
 
 def _busy_memory():

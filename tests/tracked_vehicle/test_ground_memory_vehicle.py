@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from fmus.tracked_vehicle.errors import ParameterError
 from fmus.tracked_vehicle.state_image import StateImage
-from fmus.tracked_vehicle.terrain.ground_memory import GroundMemory
+from fmus.tracked_vehicle.terrain.ground_memory import GroundMemory, default_settings
 from fmus.tracked_vehicle.vehicle import VehicleOptions, create_vehicle
 
 DT = 0.02
@@ -47,6 +49,19 @@ def test_rut_outputs_and_saved_ground_start_a_new_passage(driven, tmp_path):
     assert np.array_equal(coords, old_coords)
     assert np.array_equal(cells[..., :2], old_cells[..., :2])  # rut and depth kept
     assert np.all(cells[..., 2:] == 0.0)  # shear: a new passage
+
+
+def test_first_settled_footprint_fits_the_tile_reservation_at_a_finer_cell():
+    """At a 12.5 mm cell the first step after settling lays the whole settled footprint of
+    both tracks: more tiles than the data file's fixed margin (it stopped at t = 0.01 s with
+    "ran out of free tiles"). The reservation from the links' bounds and the cell holds it."""
+    settings = default_settings()
+    fine = GroundMemory(dataclasses.replace(settings, cell=0.5 * settings.cell))
+    veh = create_vehicle(VehicleOptions(soil="lete_sand", initial_speed=2.0, ground_state=fine))
+    for _ in range(3):
+        veh.step(0.01, DRIVE)
+    assert veh.memory.n_tiles > settings.margin  # the footprint needed more than the margin
+    assert not veh.memory.overflowed()
 
 
 def test_per_contact_keeps_no_memory_and_refuses_a_ground_state(tmp_path):

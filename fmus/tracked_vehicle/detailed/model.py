@@ -167,6 +167,7 @@ class DetailedVehicle:
             idler_x=float(rel(index.idlers[0])[0]),
             total_mass=self.vehicle_mass)
         self.settle_report = None
+        self._link_reach: float | None = None
         self._last = np.zeros(len(self.output_names))
         self._last_diag = np.zeros(system.N_DIAG)
         self._refresh_outputs()
@@ -225,11 +226,25 @@ class DetailedVehicle:
 
     # ------------------------------------------------------------------ stepping
     def _memory_ready(self, span: float) -> None:
-        """Keep enough free tiles in the ground memory for ``span`` [s] of driving."""
+        """Keep free, in the ground memory, every tile the links can write in the next
+        ``span`` [s]: per track, the box of its links grown by a link's half diagonal and its
+        ground-face height (a sub-area's footprint lies within its link, however the link is
+        tilted), one cell (a write covers the cells whose centres lie in it) and the ground
+        the track can reach in ``span`` (hull speed, and its rotation at the furthest
+        link). The first step after settling lays the whole settled footprint, which a fixed
+        margin of tiles did not hold at finer cells."""
         if self.memory is None:
             return
-        speed = float(np.linalg.norm(self.bodies.v[self.index.chassis, :2]))
-        if self.memory.ensure_room(speed * span + 1.0):
+        b, ch = self.bodies, self.index.chassis
+        v, w = b.v[ch], b.w[ch]
+        if self._link_reach is None:  # the links' furthest distance from the hull centre
+            self._link_reach = float(np.max(np.linalg.norm(
+                b.r[self.index.links[0].start:self.index.links[1].stop] - b.r[ch], axis=1)))
+        track = self.data.track
+        grow = (0.5 * math.hypot(track.pitch, track.width) + abs(track.ground_face_height)
+                + self.memory.cell + span * (math.hypot(v[0], v[1]) + self._link_reach
+                                             * math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)))
+        if self.memory.ensure_room_near(b.r, self.index.links, grow):
             self.ground = self.ground._replace(field=self.memory.field)
 
     def _run(self, n: int, h: float, relax: float) -> None:

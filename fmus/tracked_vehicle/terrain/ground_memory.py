@@ -36,6 +36,7 @@ from .memory_kernel import (
     TILE,
     GroundField,
     clear_shear,
+    missing_tiles_near,
     read_many,
     rehash,
     rut_band_mean_of,
@@ -182,7 +183,39 @@ class GroundMemory:
         ParameterError
             When the budget does not allow it.
         """
-        need = 6 * (math.ceil(max(reach, 0.0) / (TILE * self.cell)) + 1)
+        return self.keep_free(6 * (math.ceil(max(reach, 0.0) / (TILE * self.cell)) + 1))
+
+    def ensure_room_near(self, points: np.ndarray, rows: tuple[slice, ...],
+                         grow: float) -> bool:
+        """Keep free every tile not made yet that a write near the points could create, and
+        at least the pool's margin; True if the pool grew.
+
+        Parameters
+        ----------
+        points : numpy.ndarray
+            float [n, >= 2]: world points, x and y first [m].
+        rows : tuple of slice
+            Groups of rows (contiguous, step 1), one box each (a track's links).
+        grow : float
+            Every write lies within ``grow`` [m] of its group's box of points.
+
+        Raises
+        ------
+        ParameterError
+            When the budget does not allow it.
+        """
+        need = sum(int(missing_tiles_near(self.field, points, r.start, r.stop, grow))
+                   for r in rows)
+        return self.keep_free(need)
+
+    def keep_free(self, need: int) -> bool:
+        """Grow the pool so that max(``need``, margin) tiles are free; True if it grew.
+
+        Raises
+        ------
+        ParameterError
+            When the budget does not allow it.
+        """
         want = max(need, self.settings.margin)
         cap = self.field.coords.shape[0]
         if cap - self.n_tiles >= want:

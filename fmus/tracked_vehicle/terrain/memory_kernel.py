@@ -131,6 +131,48 @@ def tile_slot(field, tx, ty, create):
     return n
 
 
+#: a box spanning more tiles than this is not searched: its count is the tiles it spans
+BOX_TILES_SEARCHED = 1 << 20
+
+
+@njit(cache=True)
+def missing_tiles(field, x0, y0, x1, y1):
+    """Tiles not made yet among those holding a cell of the box [x0, x1] × [y0, y1] [m].
+
+    A write whose footprint lies in the box creates at most this many tiles. A box beyond
+    :data:`BOX_TILES_SEARCHED` tiles (or a non-finite one) returns the tiles it spans.
+    """
+    i0, j0 = cell_index(field, min(x0, x1), min(y0, y1))
+    i1, j1 = cell_index(field, max(x0, x1), max(y0, y1))
+    tx0, ty0 = i0 >> TILE_SHIFT, j0 >> TILE_SHIFT
+    tx1, ty1 = i1 >> TILE_SHIFT, j1 >> TILE_SHIFT
+    spanned = (tx1 - tx0 + 1) * (ty1 - ty0 + 1)
+    if spanned > BOX_TILES_SEARCHED:
+        return spanned
+    missing = 0
+    for tx in range(tx0, tx1 + 1):
+        for ty in range(ty0, ty1 + 1):
+            if tile_slot(field, tx, ty, False) < 0:
+                missing += 1
+    return missing
+
+
+@njit(cache=True)
+def missing_tiles_near(field, points, first, stop, grow):
+    """:func:`missing_tiles` of the box of ``points[first:stop, :2]`` [m] grown by ``grow``
+    [m] on every side (0 for no points)."""
+    if stop <= first:
+        return 0
+    x0 = x1 = points[first, 0]
+    y0 = y1 = points[first, 1]
+    for k in range(first + 1, stop):
+        x0 = min(x0, points[k, 0])
+        x1 = max(x1, points[k, 0])
+        y0 = min(y0, points[k, 1])
+        y1 = max(y1, points[k, 1])
+    return missing_tiles(field, x0 - grow, y0 - grow, x1 + grow, y1 + grow)
+
+
 @njit(cache=True, inline="always")
 def _cell_of(inv, x, y):
     """:func:`cell_index` with the inverse cell side ``inv`` [1/m]."""
