@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fmus.tracked_vehicle.errors import ParameterError
+from fmus.tracked_vehicle.errors import ParameterError, StepError
 from fmus.tracked_vehicle.state_image import StateImage
 from fmus.tracked_vehicle.terrain.ground_memory import GroundMemory, default_settings
 from fmus.tracked_vehicle.vehicle import VehicleOptions, create_vehicle
@@ -119,3 +119,47 @@ def test_per_contact_reproduces_the_paper_model_of_before_the_ground_memory():
                 assert out[name] == pytest.approx(expected, abs=1e-14), name
             else:
                 assert out[name] == value, name
+
+
+def test_superelement_write_on_a_full_pool_stops_the_step_naming_the_budget(monkeypatch):
+    """A super-element write that finds the tile pool full would lose that soil's rut and
+    depth: the step must stop with a StepError naming the pool, as the detailed model's."""
+    tiny = GroundMemory(dataclasses.replace(default_settings(), initial_tiles=1, margin=0))
+    veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
+                                        initial_speed=2.0, settle=False, ground_state=tiny))
+    monkeypatch.setattr(veh.memory, "ensure_room", lambda reach: False)  # no reservation
+    with pytest.raises(StepError, match=r"ran out of free tiles.*budget"):
+        for _ in range(5):
+            veh.step(DT, DRIVE)
+
+
+def _traction_samples(cell: float) -> np.ndarray:
+    """Left traction [N] at every internal step over 0.5 s, after 3 s at ~2 m/s on LETE sand
+    against 17 kN of drawbar pull (super-element, ground memory with cell side ``cell``)."""
+    mem = GroundMemory(dataclasses.replace(default_settings(), cell=cell))
+    veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
+                                        initial_speed=2.0, ground_state=mem))
+    inputs = {**DRIVE, "drawbar_force": 17.0e3}
+    for _ in range(30):
+        veh.step(0.1, inputs)
+    h = veh.internal_step
+    samples = []
+    for _ in range(round(0.5 / h)):
+        veh.step(h, inputs)
+        samples.append(veh.diagnostics()["traction_left"])
+    return np.array(samples)
+
+
+@pytest.mark.xfail(strict=True, reason="issue 12: the super-element's loads ripple at 80-110 Hz "
+                   "on LETE sand with the ground memory (traction std 13 % of the mean at 25 mm, "
+                   "26 % at 6.25 mm); cause not yet found")
+def test_superelement_traction_on_lete_sand_with_memory_is_steady_and_cell_independent():
+    """In steady driving the traction is steady: the per_contact ground gives a std of
+    ~0.3 % of the mean (29 N on 8.9 kN). A ground that remembers may add the rut's real
+    unevenness but not numerical noise: std within 3 % of the mean at 25 and 12.5 mm cells,
+    and the two cells' means within 1 %."""
+    coarse = _traction_samples(default_settings().cell)
+    fine = _traction_samples(0.5 * default_settings().cell)
+    for samples in (coarse, fine):
+        assert samples.std() < 0.03 * samples.mean()
+    assert abs(fine.mean() / coarse.mean() - 1.0) < 0.01

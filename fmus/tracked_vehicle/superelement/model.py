@@ -697,6 +697,14 @@ class SuperelementVehicle:
         if done < n:
             raise StepError(self._time + done * h,
                             "super-element state became non-finite (diverged)")
+        if self.memory is not None and self.memory.overflowed():
+            # a write found the pool full: that soil's rut and depth were lost
+            raise StepError(self._time + n * h,
+                            f"the ground memory ran out of free tiles within one step (pool "
+                            f"of {self.memory.field.coords.shape[0]} tiles, budget "
+                            f"{self.memory.settings.max_tiles}): more new ground than the "
+                            f"pool margin; use a shorter communication step or a larger "
+                            f"ground-memory budget")
 
     # ------------------------------------------------------------------ public API
     @property
