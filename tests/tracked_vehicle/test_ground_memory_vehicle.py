@@ -127,10 +127,26 @@ def test_superelement_write_on_a_full_pool_stops_the_step_naming_the_budget(monk
     tiny = GroundMemory(dataclasses.replace(default_settings(), initial_tiles=1, margin=0))
     veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
                                         initial_speed=2.0, settle=False, ground_state=tiny))
-    monkeypatch.setattr(veh.memory, "ensure_room", lambda reach: False)  # no reservation
+    monkeypatch.setattr(veh.memory, "keep_free", lambda need: False)  # no reservation
     with pytest.raises(StepError, match=r"ran out of free tiles.*budget"):
         for _ in range(5):
             veh.step(DT, DRIVE)
+
+
+@pytest.mark.parametrize("cell_share", [0.25, 0.125])
+def test_superelement_settled_footprint_fits_the_tile_reservation_at_fine_cells(cell_share):
+    """The first steps after settling lay the super-element's whole settled footprint at
+    once: at a 6.25 mm cell that is more tiles than a fixed count per metre of travel
+    reserved, and the writes beyond it were lost (now a StepError). The reservation from
+    the ground points' box holds it."""
+    settings = default_settings()
+    fine = GroundMemory(dataclasses.replace(settings, cell=cell_share * settings.cell))
+    veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
+                                        initial_speed=2.0, ground_state=fine))
+    for _ in range(3):
+        veh.step(0.01, DRIVE)
+    assert veh.memory.n_tiles > settings.margin  # the footprint needed more than the margin
+    assert not veh.memory.overflowed()
 
 
 def _traction_samples(cell: float) -> np.ndarray:

@@ -49,11 +49,13 @@ from ..soil.parameters import (
 from ..state_image import StateImage
 from ..terrain import Terrain, flat
 from ..terrain.ground_memory import GroundMemory, start_memory
+from ..terrain.memory_kernel import TILE
 from ..terrain.rut_outputs import RUT_BAND, RUT_GAP, RUT_PROFILE_STATIONS, RUT_WIDTH_SHARE
 from ..vehicle_data import VehicleData, load_vehicle
 from . import kernel as K
 from .display import DisplayGeometry
 from .display import body_poses as display_poses
+from .reservation import tiles_to_keep_free
 
 SUPERELEMENT_DATA = Path(__file__).resolve().parent.parent / "data" / "superelement.toml"
 
@@ -64,6 +66,9 @@ _MAY_BE_ZERO = ("resistance_per_speed", "resistance_at_rest", "points_per_end_sp
                 "points_per_end_wheel_arc", "pad_relaxation_time")
 #: half length of the tangent chord that gives an end-wheel arc point its face normal [m]
 ARC_CHORD_HALF = 0.01
+#: [m] how far from its ground point a point's ray may meet the ground (on a wall or a
+#: step face), for the ground memory's tile reservation
+RAY_REACH = 0.5
 
 
 @dataclass(frozen=True)
@@ -211,6 +216,7 @@ class SuperelementVehicle:
         if memory is not None and memory.n_tiles == 0 and np.all(table[:, F_FIRM_MU] > 0.0):
             memory = None  # firm ground does not deform: nothing to remember
         self.memory = memory
+        self._boxes: np.ndarray | None = None  # see _point_boxes
         self._rut_rear_x: np.ndarray | None = None
         self._rut_depth_slots = np.array(self._rut_slots.depth, dtype=np.int64)
         self._rut_profile_starts = np.array([sl.start for sl in self._rut_slots.profile],
@@ -613,6 +619,31 @@ class SuperelementVehicle:
         return min(self.params.max_internal_step,
                    self.params.step_times_frequency / self._fastest_mode(soils))
 
+    def _reserve_tiles(self, x: np.ndarray, span: float) -> None:
+        """Keep free, in the ground memory, every tile a write in the next ``span`` [s] can
+        create (:func:`.reservation.tiles_to_keep_free`): a write is a stripe across the
+        belt (half its width), covers the cells whose centres lie in it (one cell), and a
+        point's ray may meet the ground off the point on a slope (:data:`RAY_REACH`)."""
+        if self._boxes is None:
+            self._boxes = self._point_boxes()
+        memory = self.memory
+        reach = 0.5 * self._model.track_width + memory.cell + RAY_REACH
+        memory.keep_free(int(tiles_to_keep_free(x, self._boxes, span, reach,
+                                                TILE * memory.cell)))
+
+    def _point_boxes(self) -> np.ndarray:
+        """float64[n_tracks, 4]: per track, the half sides (x, y, z) of the hull-fixed box
+        of its ground points and their furthest distance from the hull centre [m], at the
+        arms' rest angles (their travel is within :data:`RAY_REACH`)."""
+        local = self._ground_point_positions(np.zeros(self._n_arms))
+        side = self._model.gp_side
+        boxes = np.zeros((N_SIDES, 4))
+        for s in range(N_SIDES):
+            pts = local[side == s]
+            boxes[s, :3] = 0.5 * (pts.max(axis=0) - pts.min(axis=0))
+            boxes[s, 3] = np.max(np.linalg.norm(pts, axis=1))
+        return boxes
+
     def _initial_state(self, position: tuple[float, float], yaw: float) -> np.ndarray:
         x = np.zeros(K.state_size(self._model.gp_side.shape[0], self._n_arms))
         x[K.X_Q:K.X_Q + 4] = (math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw))
@@ -690,7 +721,7 @@ class SuperelementVehicle:
     def _advance(self, x: np.ndarray, n: int, h: float, inputs: np.ndarray,
                  relax: float = 0.0) -> None:
         if self.memory is not None:
-            self.memory.ensure_room(math.hypot(x[K.X_V], x[K.X_V + 1]) * n * h + 1.0)
+            self._reserve_tiles(x, n * h)
             self._use_field()
         done = K.advance(x, n, h, inputs, *self._packed, self._field_fields,
                          self._ground.memory, relax, self._diag)
