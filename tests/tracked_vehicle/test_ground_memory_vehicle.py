@@ -168,7 +168,10 @@ def _traction_samples(cell: float) -> np.ndarray:
 
 @pytest.mark.xfail(strict=True, reason="issue 12: the super-element's loads ripple at 80-110 Hz "
                    "on LETE sand with the ground memory (traction std 13 % of the mean at 25 mm, "
-                   "26 % at 6.25 mm); cause not yet found")
+                   "26 % at 6.25 mm): the road-wheel arms ring on Wong's reloading line "
+                   "(k_u = 2.2e9 Pa/m) with the soil's viscous term only (damping ratio ~0.4 %); "
+                   "a trial with ~10 % (C = 7.7e5 Pa s/m, h = 0.5 ms) gave 2.5 % / 5.3 %, "
+                   "unstable at h = 2 ms while the normal term is explicit. Not fixed")
 def test_superelement_traction_on_lete_sand_with_memory_is_steady_and_cell_independent():
     """In steady driving the traction is steady: the per_contact ground gives a std of
     ~0.3 % of the mean (29 N on 8.9 kN). A ground that remembers may add the rut's real
