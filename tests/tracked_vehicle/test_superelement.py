@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+from fmus.tracked_vehicle.assembly import assemble
 from fmus.tracked_vehicle.conventions import GRAVITY
 from fmus.tracked_vehicle.soil.laws import point_stresses
 from fmus.tracked_vehicle.soil.library import load_soil
@@ -80,17 +81,45 @@ def test_lower_run_covers_the_contact_length(unsettled):
     assert (pts[~chord, 2] > lowest + 0.015).all()  # spans and wraps clear of the ground
 
 
+def _top_run_on_wheels_length(d) -> float:
+    """Length of one M113 top run carried by the road wheels [m]: the hanging run lies on
+    stations 2-4 (it clears stations 1 and 5 by 1-4 cm), and a free span's links go half to
+    each support, so from midway between the sprocket and station 2 to midway between
+    station 4 and the idler."""
+    x = d.road_wheels.centre_x[0]
+    return 0.5 * (d.sprocket.centre_x + x[1]) - 0.5 * (x[3] + d.idler.centre_x)
+
+
 def test_lumping_keeps_the_vehicle_mass_and_puts_the_ground_run_on_the_wheels(unsettled):
     """Lumped chassis + arms = vehicle mass; the links on the run (about contact length /
-    pitch per side) ride on the arms, not on the hull."""
+    pitch per side) and the top-run links lying on the wheel tops ride on the arms, not on
+    the hull."""
     veh = unsettled
     total = veh._model.mass + veh._model.arm_mass.sum()
     assert total == pytest.approx(veh.vehicle_mass, rel=1e-12)
     d = veh.data
     arm_wheel = d.road_arms.mass + d.road_wheels.mass
     on_arms = veh._model.arm_mass.sum() - K.N_ARMS * arm_wheel
-    expected = 2 * veh._contact_length / d.track.pitch * d.track.link_mass
+    run_length = veh._contact_length + _top_run_on_wheels_length(d)
+    expected = 2 * run_length / d.track.pitch * d.track.link_mass
     assert on_arms == pytest.approx(expected, rel=0.1)
+
+
+def test_top_run_on_the_wheel_tops_rides_on_those_arms(unsettled):
+    """The assembled top run hangs at the design tension onto the M113's road-wheel tops
+    (no support rollers) at stations 2-4, as in the detailed model settled on asphalt:
+    those links go to stations 2-4, none to stations 1 and 5 (clear of them) nor to a
+    roller; the count per side is the length between the span midpoints over the pitch,
+    within one link."""
+    veh = unsettled
+    d = veh.data
+    bodies, index, _ = assemble(d)
+    arm, roller = veh._top_run_supports(d, bodies, index)
+    assert (roller < 0).all()
+    per_arm = np.bincount(arm[arm >= 0], minlength=K.N_ARMS).reshape(2, 5)
+    assert (per_arm[:, [0, 4]] == 0).all() and (per_arm[:, 1:4] > 0).all()
+    expected = _top_run_on_wheels_length(d) / d.track.pitch
+    assert np.abs(per_arm.sum(axis=1) - expected).max() <= 1.0
 
 
 def test_firm_ground_rows_keep_the_pressure_and_saturate_at_coulomb():
@@ -141,13 +170,11 @@ def test_bounce_mode_against_the_suspension_data():
     assert 0.2 < zeta < 0.45
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "open: after this session's merges (the wall contact's end spans and wrap points, "
-    "issue 15; LETE sand's unloading k_0, issue 12) the run's mean traction is 9155 N "
-    "against 8897 N from the sprocket balance (+2.9 %, tolerance 2 %); not yet traced"))
 def test_traction_reaches_the_hull_through_the_sprocket_span():
     """On sand the shear of the run balances the track drive: traction = (torque − J ψ̈) / R_p
-    − internal resistance, within 2 % (ψ̈ from the sprocket speed over the window)."""
+    − internal resistance, within 2 % (ψ̈ from the sprocket speed over the window). With the
+    top run lumped into the hull it was 9155 N against 8897 N (+2.9 %); with the links on
+    the wheel tops riding on the arms, 8877 against 8870 N (+0.08 %)."""
     veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
                                         initial_speed=2.0))
     torque = 2500.0

@@ -246,13 +246,18 @@ class SuperelementVehicle:
         self._assembly_report = report
         # Lumped chassis: hull, sprockets, idlers and the links off the ground (rigid with the
         # hull). The links of the lower run between the first and last wheel lie on the ground
-        # and follow the wheels: each goes to the road wheel nearest to it.
+        # and follow the wheels: each goes to the road wheel nearest to it. So do the top-run
+        # links that rest on a road wheel's top (no rollers under them, as on the M113): they
+        # ride up and down with the wheel, not with the hull.
         link_rows = np.arange(index.links[0].start, index.links[1].stop)
         ground_link, nearest_arm = self._ground_run_links(data, bodies.r[link_rows]
                                                           - bodies.r[index.chassis])
+        top_arm, _ = self._top_run_supports(data, bodies, index)
+        on_arm = ground_link | (top_arm >= 0)
+        arm_of_link = np.where(ground_link, nearest_arm, top_arm)
         rows = [index.chassis, *index.sprockets, *index.idlers, *index.rollers.ravel().tolist(),
-                *link_rows[~ground_link].tolist()]
-        link_mass_on_arm = np.bincount(nearest_arm[ground_link], minlength=self._n_arms) * (
+                *link_rows[~on_arm].tolist()]
+        link_mass_on_arm = np.bincount(arm_of_link[on_arm], minlength=self._n_arms) * (
             data.track.link_mass)
         m = bodies.mass[rows]
         r = bodies.r[rows]
@@ -293,7 +298,7 @@ class SuperelementVehicle:
         points = self._lower_run_points(data, params, arms, hubs, rw.radius + pad)
         roller_hubs = g.roller_hub_chassis.reshape(-1, 3) - shift
         belt = self._belt_order(data, arms, hubs, roller_hubs)
-        self._roller_weight = self._top_run_shares(data, bodies, index, roller_hubs + shift)
+        self._roller_weight = self._top_run_shares(data, bodies, index)
         model = K.TreeModel(
             mass=mass, inertia=np.diag(inertia).copy(), gravity=GRAVITY,
             # the belt moves N p per sprocket turn: the chain radius, as the detailed slip
@@ -349,31 +354,70 @@ class SuperelementVehicle:
                 "belt_ref": np.array(refs, dtype=np.int64)}
 
     @staticmethod
-    def _top_run_shares(data: VehicleData, bodies: object, index: object,
-                        rollers_ch: np.ndarray) -> np.ndarray:
-        """Weight of the top run [N] each support roller carries at rest: the assembled
-        top-run links (inner face down) between the sprocket and the idler go to the nearest
-        of the supports (sprocket, idler, rollers); a roller's share is its links' weight."""
-        n_r = data.n_rollers
-        out = np.zeros(N_SIDES * n_r)
-        if n_r == 0:
-            return out
+    def _top_run_supports(data: VehicleData, bodies: object,
+                          index: object) -> tuple[np.ndarray, np.ndarray]:
+        """What carries each assembled top-run link: a road wheel's top or a support roller.
+
+        The assembly hangs the top run at the design tension over the sprocket, the idler,
+        the rollers and the road-wheel tops it meets (:mod:`~..assembly`). A wheel carries
+        the top run where the hanging run's link centres, interpolated at the wheel centre,
+        pass within half a chord depth p²/(16 R) of the top of its pin circle: on a wheel
+        the run rests on they are within ±2 mm of it (a link lying over the top is tangent
+        to the support circle), and a run that only nears a wheel clears it by about a
+        chord depth (8.7 mm on the M113) or more. Each top-run link (inner face down,
+        between the idler and the sprocket) goes to the nearest support along x. On the
+        M113 that is stations 2-4, as in the detailed model settled on asphalt (its top run
+        clears stations 1 and 5 by 3-4 cm).
+
+        Returns
+        -------
+        arm, roller : ndarray of int, shape (links of both tracks,)
+            Arm index of the road wheel carrying the link, or the row of ``roller_hubs``
+            of its roller; −1 where it is not (the link is on the sprocket, the idler or
+            not on the top run).
+        """
+        g = data.geometry
+        n_w, n_r = data.n_wheels, data.n_rollers
         rot = rotation_matrix(bodies.q)
         ch = index.chassis
+        n_links = sum(data.track.n_links)
+        arm = np.full(n_links, -1, dtype=np.int64)
+        roller = np.full(n_links, -1, dtype=np.int64)
+        reach = data.track.pitch**2 / (16.0 * g.wheel_pin_radius)
+        lo, hi = sorted((data.idler.centre_x, data.sprocket.centre_x))
+        first = index.links[0].start
         for s in range(N_SIDES):
             sl = index.links[s]
             rel = bodies.r[sl] - bodies.r[ch]
-            top = rot[sl][:, 2, 2] < -0.5                       # z' (to the wheels) points down
-            lo, hi = sorted((data.idler.centre_x, data.sprocket.centre_x))
-            x_ref = rel[:, 0] + data.geometry.chassis_com_ref[0]
-            top &= (x_ref > lo) & (x_ref < hi)
-            supports = np.concatenate([[data.sprocket.centre_x, data.idler.centre_x],
-                                       rollers_ch[n_r * s:n_r * (s + 1), 0]
-                                       + data.geometry.chassis_com_ref[0]])
-            nearest = np.argmin(np.abs(x_ref[top, None] - supports[None, :]), axis=1)
-            counts = np.bincount(nearest, minlength=len(supports))[2:]
-            out[n_r * s:n_r * (s + 1)] = counts * data.track.link_mass * GRAVITY
-        return out
+            top = ((rot[sl][:, 2, 2] < -0.5)                     # z' (to the wheels) points down
+                   & (rel[:, 0] + g.chassis_com_ref[0] > lo)
+                   & (rel[:, 0] + g.chassis_com_ref[0] < hi))
+            x_top = rel[top, 0]
+            order = np.argsort(x_top)
+            wheels = g.wheel_centre_chassis[s]
+            z_run = np.interp(wheels[:, 0], x_top[order], rel[top, 2][order])
+            carries = z_run - (wheels[:, 2] + g.wheel_pin_radius) < reach
+            x_supports = np.concatenate([
+                [data.sprocket.centre_x - g.chassis_com_ref[0],
+                 data.idler.centre_x - g.chassis_com_ref[0]],
+                g.roller_hub_chassis[s, :, 0] if n_r else np.zeros(0),
+                wheels[carries, 0]])
+            kind = np.concatenate([[-1, -1], n_r * s + np.arange(n_r),
+                                   n_w * s + np.flatnonzero(carries)])
+            nearest = np.argmin(np.abs(x_top[:, None] - x_supports[None, :]), axis=1)
+            rows = np.flatnonzero(top) + sl.start - first
+            on_roller = (nearest >= 2) & (nearest < 2 + n_r)
+            on_wheel = nearest >= 2 + n_r
+            roller[rows[on_roller]] = kind[nearest[on_roller]]
+            arm[rows[on_wheel]] = kind[nearest[on_wheel]]
+        return arm, roller
+
+    def _top_run_shares(self, data: VehicleData, bodies: object, index: object) -> np.ndarray:
+        """Weight of the top run [N] each support roller carries at rest: its links' weight
+        (:meth:`_top_run_supports`)."""
+        _, roller = self._top_run_supports(data, bodies, index)
+        counts = np.bincount(roller[roller >= 0], minlength=N_SIDES * data.n_rollers)
+        return counts * data.track.link_mass * GRAVITY
 
     @staticmethod
     def _arm_fields(data: VehicleData, shift: np.ndarray,
