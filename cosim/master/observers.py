@@ -8,13 +8,16 @@ Results on disk (:class:`CsvWriter`)
 ------------------------------------
 ``results.csv``: one header line, ``time`` then every recorded output as ``component.port``
 (always, :mod:`cosim.columns`; readers find a bare port name when it is unique), one row per
-recorded point, each row flushed as written. Units go to a side file ``results.units.json``
+recorded point, written out in whole rows at least every :data:`FLUSH_INTERVAL` of wall time
+(and at the end). Units go to a side file ``results.units.json``
 (``{"time": "s", "vehicle.speed": "m/s", ...}``) so the CSV keeps the single header line every tool
 reads. String outputs, which are not numbers, go to ``results.strings.csv`` beside it (same
 times, CSV-quoted text), written only when the system has String outputs; Integer, Boolean and
-Enumeration outputs are numbers in ``results.csv``. Because every row is flushed, a run that
-is interrupted, fails, or is killed outright leaves a readable file with every row computed up
-to that point (the kernel keeps what was written even if the process dies).
+Enumeration outputs are numbers in ``results.csv``. A run that is interrupted or fails leaves
+every row computed up to that point (``finish`` writes the rest); one killed outright leaves a
+readable file of whole rows up to at most :data:`FLUSH_INTERVAL` before it died (the kernel
+keeps what was written even if the process dies). Rows are buffered because a write and a
+flush per 1 ms macro step cost tens of µs (issue 14, ``benchmarks/bench_ditch.py``).
 
 Every observer lives here: :class:`CsvWriter`, :class:`MemoryRecorder`, :class:`LastValues`
 (final state and step timing for the run summary) and :class:`ProgressBar` (the terminal).
@@ -81,8 +84,12 @@ class _Selection:
         return values if self.index is None else values[self.index]
 
 
+FLUSH_INTERVAL = 0.2
+"""Longest wall time a recorded row waits in memory before it is written and flushed [s]."""
+
+
 class CsvWriter:
-    """Stream results to a CSV file, one flushed row per recorded point.
+    """Stream results to a CSV file, whole rows flushed at least every :data:`FLUSH_INTERVAL`.
 
     Parameters
     ----------
@@ -112,6 +119,9 @@ class CsvWriter:
         self.strings_path = self.path.with_name(self.path.stem + ".strings.csv")
         self._text_file: Any = None
         self._text_writer: Any = None
+        self._rows: list[str] = []
+        self._text_rows: list[list[str]] = []
+        self._flushed = 0.0
         self._numeric = self._text = np.zeros(0, dtype=np.intp)
 
     def start(self, labels: Sequence[str], units: Sequence[str], t0: float) -> None:
@@ -129,6 +139,7 @@ class CsvWriter:
         self._file = self.path.open("w", newline="", encoding="utf-8")
         self._file.write(",".join(["time", *cols]) + "\n")
         self._file.flush()
+        self._rows, self._text_rows, self._flushed = [], [], time.perf_counter()
         self.strings_path.unlink(missing_ok=True)
         if self._text.size:
             self._text_file = self.strings_path.open("w", newline="", encoding="utf-8")
@@ -141,16 +152,28 @@ class CsvWriter:
         # repr gives the shortest text that reads back to the same double.
         picked = self._select.pick(values)
         row = [repr(t), *map(repr, picked[self._numeric].tolist())]
-        self._file.write(",".join(row) + "\n")
-        self._file.flush()
+        self._rows.append(",".join(row) + "\n")
         if self._text_writer is not None:
             from ..components.base import STRINGS
 
-            self._text_writer.writerow([repr(t), *(STRINGS.text(c) for c in picked[self._text])])
+            self._text_rows.append([repr(t), *(STRINGS.text(c) for c in picked[self._text])])
+        if time.perf_counter() - self._flushed >= FLUSH_INTERVAL:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the buffered rows (whole rows only) and flush the files."""
+        assert self._file is not None
+        self._file.write("".join(self._rows))
+        self._file.flush()
+        self._rows.clear()
+        if self._text_writer is not None:
+            self._text_writer.writerows(self._text_rows)
             self._text_file.flush()
+            self._text_rows.clear()
+        self._flushed = time.perf_counter()
 
     def record(self, t: float, values: np.ndarray) -> None:
-        """Write one row if it is due; flush it."""
+        """Record one row if it is due (written out within :data:`FLUSH_INTERVAL`)."""
         if self._count % self._every == 0:
             self._write(t, values)
             self._last = None
@@ -164,6 +187,7 @@ class CsvWriter:
             return
         if self._last is not None:
             self._write(*self._last)
+        self._flush()
         self._file.close()
         self._file = None
         if self._text_file is not None:

@@ -7,6 +7,7 @@ One table, read by the vehicle API (``step`` inputs and outputs) and by the FMU 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 from .terrain.rut_outputs import (
     RUT_BAND_STATIONS,
@@ -54,6 +55,7 @@ _SIDES = ("left", "right")
 BUILT_IN_STATIONS = 5
 
 
+@cache  # the tables are immutable; the outputs ask for them every step
 def wheel_load_ports(n_wheels: int) -> tuple[Port, ...]:
     """The road-wheel load outputs of a vehicle with ``n_wheels`` stations per side."""
     return tuple(
@@ -67,6 +69,7 @@ def wheel_load_ports(n_wheels: int) -> tuple[Port, ...]:
     )
 
 
+@cache
 def rut_profile_ports() -> tuple[Port, ...]:
     """The rut profile outputs: ``rut_profile_<side>_1 … _K`` (terrain/rut_outputs.py)."""
     k_last = RUT_PROFILE_STATIONS
@@ -98,6 +101,7 @@ def rut_profile_note() -> str:
             f"mean over stations 1-{RUT_BAND_STATIONS}.")
 
 
+@cache
 def output_ports(n_wheels: int = BUILT_IN_STATIONS) -> tuple[Port, ...]:
     """Every output of a vehicle with ``n_wheels`` road wheels per side, in port order (only
     the wheel loads depend on the vehicle; every other port keeps its slot; the rut profile,
@@ -129,6 +133,7 @@ def output_ports(n_wheels: int = BUILT_IN_STATIONS) -> tuple[Port, ...]:
     )
 
 
+@cache
 def output_names(n_wheels: int = BUILT_IN_STATIONS) -> tuple[str, ...]:
     """Names of :func:`output_ports`, in order."""
     return tuple(p.name for p in output_ports(n_wheels))

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..assembly import AssemblyReport, assemble
 from ..bodies import BodyArrays, BodyIndex
-from ..conventions import GRAVITY, rotation_matrix, tait_bryan
+from ..conventions import GRAVITY, rotation_matrix
 from ..errors import ParameterError, StepError
 from ..inputs import InputHold, check_step
 from ..options import VehicleOptions
@@ -47,7 +47,7 @@ from .dynamics.vehicle_elements import (
     with_brake_regularisation,
     with_friction_regularisation,
 )
-from .outputs import OutputGeometry, compute_outputs
+from .outputs import OutputGeometry, chassis_yaw, output_layout, output_vector
 from .track_loads import track_loads
 from .user_elements import evaluate, instantiate
 
@@ -166,6 +166,8 @@ class DetailedVehicle:
             sprocket_x=float(rel(index.sprockets[0])[0]),
             idler_x=float(rel(index.idlers[0])[0]),
             total_mass=self.vehicle_mass)
+        self._layout = output_layout(self.output_names, index, self.out_geo,
+                                     emap.pins, emap.road_wheels)
         self.settle_report = None
         self._last = np.zeros(len(self.output_names))
         self._last_diag = np.zeros(system.N_DIAG)
@@ -301,35 +303,44 @@ class DetailedVehicle:
         values = self._hold.update(inputs, self.time)
         c = self.index.chassis
         vz0 = float(self.bodies.v[c, 2])
-        start = (self.bodies.r[c].copy(), tait_bryan(rotation_matrix(self.bodies.q[c]))[2])
+        start = (self.bodies.r[c].copy(), chassis_yaw(self.bodies.q, c))
         self._advance(dt, values)
         self.time += dt
-        out = self._compute_outputs(vz0, dt, start)
-        vals = np.array([out[k] for k in self.output_names])
+        vals = self._compute_outputs(vz0, dt, start)
         if not np.all(np.isfinite(vals)):
-            bad = [k for k in self.output_names if not math.isfinite(out[k])]
+            bad = [k for k, x in zip(self.output_names, vals, strict=True) if not math.isfinite(x)]
             raise StepError(self.time, f"non-finite outputs {bad}")
         self._last = vals
         self._last_diag = self.work.diag.copy()
-        return out
+        return dict(zip(self.output_names, vals.tolist(), strict=True))
 
     def _compute_outputs(self, vz0: float, dt: float,
-                         start: tuple[np.ndarray, float] | None = None) -> dict[str, float]:
+                         start: tuple[np.ndarray, float] | None = None) -> np.ndarray:
+        """The output vector (port order) of the current state and the last step's means."""
         means = None
         if start is not None and dt > 0:
-            means = (start[0], start[1], self.work.spin_acc.copy())
-        return compute_outputs(
-            self.bodies, self.index, self.out_geo, pin_rows=self.element_map.pins,
-            pin_force=self.work.bu_acc, wheel_force=self.work.wh_acc,
-            road_wheel_rows=self.element_map.road_wheels, link_sinkage=self.ground.sinkage,
-            link_pressure=self.ground.acc_pressure, vz_start=vz0, dt=dt,
-            rot=self.work.rot if dt > 0 else None, step_means=means, rut=self.rut_outputs())
+            means = (start[0], start[1], self.work.spin_acc)
+        values = np.zeros(len(self.output_names))
+        output_vector(self.bodies, self.index.chassis, self._layout, self.work.bu_acc,
+                      self.work.wh_acc, self.ground.sinkage, self.ground.acc_pressure, vz0,
+                      dt, self.work.rot if dt > 0 else None, means, values)
+        self._rut_into(values)
+        return values
 
     def rut_outputs(self) -> dict[str, float]:
         """``rut_depth_*`` and ``rut_profile_*`` [m], behind each track's rear hub (terrain/
         rut_outputs.py; 0 with the paper's per-contact ground, which keeps no rut)."""
         slots = self._rut_slots
         values = np.zeros(len(self.output_names))
+        self._rut_into(values)
+        names = self.output_names
+        every = range(len(names))
+        picked = [*slots.depth, *every[slots.profile[0]], *every[slots.profile[1]]]
+        return {names[i]: float(values[i]) for i in picked}
+
+    def _rut_into(self, values: np.ndarray) -> None:
+        """The rut outputs into their slots of the output vector ``values``."""
+        slots = self._rut_slots
         if self.memory is not None:
             c = self.index.chassis
             ac = rotation_matrix(self.bodies.q[c])
@@ -342,10 +353,6 @@ class DetailedVehicle:
                 values[slots.depth[side]] = rut_profile_behind(
                     self.memory, rear[:2], heading, self.data.track.width,
                     values[slots.profile[side]])
-        names = self.output_names
-        every = range(len(names))
-        picked = [*slots.depth, *every[slots.profile[0]], *every[slots.profile[1]]]
-        return {names[i]: float(values[i]) for i in picked}
 
     def outputs(self) -> dict[str, float]:
         """Outputs of the last step (after creation: of the settled state)."""
@@ -576,8 +583,7 @@ class DetailedVehicle:
 
     def _refresh_outputs(self) -> None:
         c = self.index.chassis
-        self._last = np.array(list(self._compute_outputs(float(self.bodies.v[c, 2]),
-                                                         0.0).values()))
+        self._last = self._compute_outputs(float(self.bodies.v[c, 2]), 0.0)
 
 
 def create_detailed(options: VehicleOptions) -> DetailedVehicle:

@@ -9,16 +9,22 @@ the lightly damped track wind-up on the soil, would otherwise alias into a sampl
 slip = 1 − (mean ground speed of the track's side) / (mean sprocket spin · N·p/2π): the chain
 moves N·p per sprocket revolution, so its speed uses the chain radius N·p/2π, not the pitch
 radius R_p (which would bias every slip by +1.6 % on the M113; both fidelities agree).
+
+Every output but the rut ones comes from one compiled pass (:func:`fill_outputs`) into the
+output vector, in port order: the step's Python would otherwise cost more than the ~9
+internal steps of a 1 ms macro step (issue 14, ``benchmarks/bench_ditch.py``).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
-from ..bodies import N_SIDES, BodyArrays, BodyIndex
-from ..conventions import SLIP_SPEED_FLOOR, rotation_matrix, tait_bryan
+from ..bodies import BodyArrays, BodyIndex
+from ..conventions import SLIP_SPEED_FLOOR
 from ..ports import output_names, rut_profile_ports
 
 _SIDE = ("left", "right")
@@ -36,25 +42,181 @@ class OutputGeometry:
     total_mass: float          # [kg]
 
 
-def top_run_pins(b: BodyArrays, index: BodyIndex, geo: OutputGeometry, side: int,
-                 pin_rows: np.ndarray, rot: np.ndarray) -> np.ndarray:
-    """Pins of the free top span: both links upside down (inner face down) in the chassis
-    frame and between the idler and sprocket centres (``rot``: body rotation matrices)."""
-    ac = rot[index.chassis]
-    sl = index.links[side]
-    rel = (b.r[sl] - b.r[index.chassis]) @ ac
-    zdown = rot[sl][:, :, 2] @ ac[:, 2]
-    lo, hi = sorted((geo.idler_x, geo.sprocket_x))  # either drive layout
-    free = (zdown < -0.9) & (rel[:, 0] > lo) & (rel[:, 0] < hi)
-    both = free.copy()
-    both[:-1] &= free[1:]
-    both[-1] &= free[0]
-    return pin_rows[both]
+#: the top span's links hang inner face down: chassis-z component of their z axis below this
+TOP_SPAN_FACING = -0.9
+#: the outputs :func:`fill_outputs` writes, in this order into its ``slots``
+KERNEL_OUTPUTS = ("speed", "x", "y", "z", "roll", "pitch", "yaw", "yaw_rate",
+                  "vertical_acceleration", "vehicle_mass",
+                  "sprocket_speed_left", "sprocket_speed_right", "slip_left", "slip_right",
+                  "track_tension_left", "track_tension_right", "sinkage_left",
+                  "sinkage_right")
+_SIDE_OUTPUTS = 10  # first per-side entry of KERNEL_OUTPUTS
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+@dataclass(frozen=True)
+class OutputLayout:
+    """Index arrays of the vehicle for :func:`fill_outputs` (made once per vehicle)."""
+
+    slots: np.ndarray        # int [len(KERNEL_OUTPUTS)] slot of each kernel output
+    wheel_slots: np.ndarray  # int [2, n] slots of road_wheel_load_<side>_<k>
+    links: np.ndarray        # int [2, 2] body rows start, stop of each side's links
+    pins: np.ndarray         # int [P] bushing rows of the pins, left then right
+    pin_off: np.ndarray      # int [3] each side's pins span pin_off[s]:pin_off[s+1]
+    wheels: np.ndarray       # int [2, n] wheel-contact rows of the road wheels
+    sprockets: np.ndarray    # int [2] body rows
+    geometry: np.ndarray     # [6] chain radius, track_y left/right, sprocket x, idler x, mass
+
+
+def output_layout(names: tuple[str, ...], index: BodyIndex, geo: OutputGeometry,
+                  pin_rows: tuple[np.ndarray, np.ndarray],
+                  road_wheel_rows: np.ndarray) -> OutputLayout:
+    """The :class:`OutputLayout` of output vector ``names`` for this vehicle."""
+    at = {n: i for i, n in enumerate(names)}
+    n_wheels = index.n_wheels
+    side = ("left", "right")
+    return OutputLayout(
+        slots=np.array([at[n] for n in KERNEL_OUTPUTS], dtype=np.int64),
+        wheel_slots=np.array([[at[f"road_wheel_load_{side[s]}_{k + 1}"]
+                               for k in range(n_wheels)] for s in range(2)], dtype=np.int64),
+        links=np.array([[sl.start, sl.stop] for sl in index.links], dtype=np.int64),
+        pins=np.concatenate(pin_rows).astype(np.int64),
+        pin_off=np.array([0, len(pin_rows[0]), len(pin_rows[0]) + len(pin_rows[1])],
+                         dtype=np.int64),
+        wheels=np.ascontiguousarray(road_wheel_rows, dtype=np.int64),
+        sprockets=np.asarray(index.sprockets, dtype=np.int64),
+        geometry=np.array([geo.chain_radius, geo.track_y[0], geo.track_y[1], geo.sprocket_x,
+                           geo.idler_x, geo.total_mass]))
+
+
+@njit(cache=True)
+def _rotation(q, i):
+    """A(q[i]) as in :func:`..conventions.rotation_matrix` (the same expressions)."""
+    e0, e1, e2, e3 = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+    a = np.empty((3, 3))
+    a[0, 0] = 1.0 - 2.0 * (e2 * e2 + e3 * e3)
+    a[0, 1] = 2.0 * (e1 * e2 - e0 * e3)
+    a[0, 2] = 2.0 * (e1 * e3 + e0 * e2)
+    a[1, 0] = 2.0 * (e1 * e2 + e0 * e3)
+    a[1, 1] = 1.0 - 2.0 * (e1 * e1 + e3 * e3)
+    a[1, 2] = 2.0 * (e2 * e3 - e0 * e1)
+    a[2, 0] = 2.0 * (e1 * e3 - e0 * e2)
+    a[2, 1] = 2.0 * (e2 * e3 + e0 * e1)
+    a[2, 2] = 1.0 - 2.0 * (e1 * e1 + e2 * e2)
+    return a
+
+
+@njit(cache=True)
+def chassis_yaw(q, c):
+    """Yaw [rad] of body ``c`` (Z-Y-X Tait-Bryan, as :func:`..conventions.tait_bryan`)."""
+    e0, e1, e2, e3 = q[c, 0], q[c, 1], q[c, 2], q[c, 3]
+    return math.atan2(2.0 * (e1 * e2 + e0 * e3), 1.0 - 2.0 * (e2 * e2 + e3 * e3))
+
+
+@njit(cache=True)
+def _track_tension(r, rot, c, lo, hi, pins, p0, p1, link0, pin_force, x_lo, x_hi):
+    """Mean pin force along link a's chain direction over the free top-span pins: both
+    links upside down in the chassis frame and between the idler and sprocket centres
+    (``rot[c]`` the chassis frame; every pin of the side when none is free)."""
+    n = hi - lo
+    total = 0.0
+    count = 0
+    for pass_ in range(2):  # pass 0: free top-span pins; pass 1 (none found): all pins
+        for i in range(n):
+            if pass_ == 0:
+                free = True
+                for j in (i, (i + 1) % n):
+                    b = lo + j
+                    zdown = (rot[b, 0, 2] * rot[c, 0, 2] + rot[b, 1, 2] * rot[c, 1, 2]
+                             + rot[b, 2, 2] * rot[c, 2, 2])
+                    x = ((r[b, 0] - r[c, 0]) * rot[c, 0, 0] + (r[b, 1] - r[c, 1]) * rot[c, 1, 0]
+                         + (r[b, 2] - r[c, 2]) * rot[c, 2, 0])
+                    free = free and zdown < TOP_SPAN_FACING and x_lo < x < x_hi
+                if not free:
+                    continue
+            e = pins[p0 + i]
+            a = link0 + (e - pins[p0])
+            total += (pin_force[e, 0] * rot[a, 0, 1] + pin_force[e, 1] * rot[a, 1, 1]
+                      + pin_force[e, 2] * rot[a, 2, 1])
+            count += 1
+        if count > 0:
+            break
+    return total / count if count > 0 else math.nan
+
+
+@njit(cache=True)
+def fill_outputs(r, q, v, w, c, rot, slots, wheel_slots, links, pins, pin_off, wheels,
+                 sprockets, geometry, pin_force, wheel_force, link_sinkage, link_pressure,
+                 vz_start, dt, r0, yaw0, spins, means, floor, out):
+    """Every output but the rut ones into ``out`` at the layout's slots (one pass).
+
+    ``rot`` [n, 3, 3] are the rotation matrices the tension uses (the integrator's scratch,
+    one internal step old, after a step); ``means`` says whether (``r0``, ``yaw0``,
+    ``spins``) give the step means of the chassis position, yaw and relative sprocket spins
+    (else the instantaneous values, at creation); ``floor`` the slip's speed floor [m/s].
+    """
+    ac = _rotation(q, c)
+    yaw = math.atan2(ac[1, 0], ac[0, 0])
+    pitch = math.asin(min(max(-ac[2, 0], -1.0), 1.0))
+    roll = math.atan2(ac[2, 1], ac[2, 2])
+    hn = math.sqrt(ac[0, 0] * ac[0, 0] + ac[1, 0] * ac[1, 0])
+    hx, hy = ac[0, 0] / hn, ac[1, 0] / hn
+    ww = ac @ w[c]
+    out[slots[0]] = v[c, 0] * hx + v[c, 1] * hy
+    out[slots[1]] = r[c, 0]
+    out[slots[2]] = r[c, 1]
+    out[slots[3]] = r[c, 2]
+    out[slots[4]] = roll
+    out[slots[5]] = pitch
+    out[slots[6]] = yaw
+    out[slots[7]] = ww[2]
+    out[slots[8]] = (v[c, 2] - vz_start) / dt if dt > 0 else 0.0
+    out[slots[9]] = geometry[5]
+    if means:
+        vmx, vmy = (r[c, 0] - r0[0]) / dt, (r[c, 1] - r0[1]) / dt
+        d = yaw - yaw0
+        yaw_rate_mean = math.atan2(math.sin(d), math.cos(d)) / dt
+    x_lo, x_hi = min(geometry[3], geometry[4]), max(geometry[3], geometry[4])
+    n_left = links[0, 1] - links[0, 0]
+    for s in range(2):
+        ty = geometry[1 + s]
+        if means:
+            spin = spins[s]
+            v_side = vmx * hx + vmy * hy - yaw_rate_mean * ty
+        else:
+            sp = sprockets[s]
+            asp = _rotation(q, sp)
+            wsp = asp @ w[sp]
+            spin = ((wsp[0] - ww[0]) * asp[0, 1] + (wsp[1] - ww[1]) * asp[1, 1]
+                    + (wsp[2] - ww[2]) * asp[2, 1])
+            ax, ay, az = ac[0, 1] * ty, ac[1, 1] * ty, ac[2, 1] * ty  # the track's arm
+            vx = v[c, 0] + ww[1] * az - ww[2] * ay
+            vy = v[c, 1] + ww[2] * ax - ww[0] * az
+            v_side = vx * hx + vy * hy
+        v_track = spin * geometry[0]
+        out[slots[_SIDE_OUTPUTS + s]] = spin
+        out[slots[_SIDE_OUTPUTS + 2 + s]] = (v_track - v_side) / max(abs(v_track), floor)
+        out[slots[_SIDE_OUTPUTS + 4 + s]] = _track_tension(
+            r, rot, c, links[s, 0], links[s, 1], pins, pin_off[s], pin_off[s + 1],
+            links[s, 0], pin_force, x_lo, x_hi)
+        # sinkage: mean over the links in soil contact of their touching sub-areas' mean
+        row0 = 0 if s == 0 else n_left
+        row1 = n_left if s == 0 else link_sinkage.shape[0]
+        total = 0.0
+        n_in = 0
+        for i in range(row0, row1):
+            z = 0.0
+            k = 0
+            for j in range(link_sinkage.shape[1]):
+                if link_pressure[i, j] > 0.0:
+                    z += link_sinkage[i, j]
+                    k += 1
+            if k > 0:
+                total += z / k
+                n_in += 1
+        out[slots[_SIDE_OUTPUTS + 6 + s]] = total / n_in if n_in > 0 else 0.0
+        for k in range(wheels.shape[1]):
+            f = wheel_force[wheels[s, k]]
+            out[wheel_slots[s, k]] = math.sqrt(f[0] * f[0] + f[1] * f[1] + f[2] * f[2])
 
 
 def compute_outputs(b: BodyArrays, index: BodyIndex, geo: OutputGeometry, *,
@@ -81,62 +243,34 @@ def compute_outputs(b: BodyArrays, index: BodyIndex, geo: OutputGeometry, *,
         instantaneous values (at creation).
     rut : ``rut_depth_*`` and ``rut_profile_*`` [m] from the ground memory (default 0).
     """
-    c = index.chassis
-    ac = rotation_matrix(b.q[c])
+    names = output_names(index.n_wheels)
+    layout = output_layout(names, index, geo, pin_rows, road_wheel_rows)
+    values = np.zeros(len(names))
+    output_vector(b, index.chassis, layout, pin_force, wheel_force, link_sinkage,
+                  link_pressure, vz_start, dt, rot, step_means, values)
+    out = dict(zip(names, values.tolist(), strict=True))
+    out.update(dict.fromkeys((p.name for p in rut_profile_ports()), 0.0))
+    out.update({"rut_depth_left": 0.0, "rut_depth_right": 0.0, **(rut or {})})
+    return out
+
+
+def output_vector(b: BodyArrays, chassis: int, layout: OutputLayout, pin_force: np.ndarray,
+                  wheel_force: np.ndarray, link_sinkage: np.ndarray,
+                  link_pressure: np.ndarray, vz_start: float, dt: float,
+                  rot: np.ndarray | None,
+                  step_means: tuple[np.ndarray, float, np.ndarray] | None,
+                  out: np.ndarray) -> None:
+    """:func:`compute_outputs` into the vector ``out`` (port order; rut slots untouched)."""
     if rot is None:
+        from ..conventions import rotation_matrix
+
         rot = rotation_matrix(b.q)
-    roll, pitch, yaw = tait_bryan(ac)
-    heading = np.array([ac[0, 0], ac[1, 0], 0.0])
-    heading /= np.linalg.norm(heading)
-    w_world = ac @ b.w[c]
-    out: dict[str, float] = {
-        "speed": float(b.v[c] @ heading),
-        "x": float(b.r[c, 0]), "y": float(b.r[c, 1]), "z": float(b.r[c, 2]),
-        "roll": roll, "pitch": pitch, "yaw": yaw, "yaw_rate": float(w_world[2]),
-        "vertical_acceleration": float((b.v[c, 2] - vz_start) / dt) if dt > 0 else 0.0,
-        "vehicle_mass": geo.total_mass,
-        "rut_depth_left": 0.0, "rut_depth_right": 0.0,
-        **dict.fromkeys((p.name for p in rut_profile_ports()), 0.0),
-    }
-    out.update(rut or {})
-    n_left = index.links[0].stop - index.links[0].start
-    if step_means is not None:
-        r0, yaw0, spins = step_means
-        v_mean = (b.r[c] - r0) / dt
-        yaw_rate_mean = float(np.angle(np.exp(1j * (yaw - yaw0)))) / dt
-    for side in range(N_SIDES):
-        if step_means is None:
-            sp = index.sprockets[side]
-            asp = rotation_matrix(b.q[sp])
-            spin = float((asp @ b.w[sp] - w_world) @ asp[:, 1])
-            # ground speed of the chassis at the track's lateral position, along the heading
-            arm = ac[:, 1] * geo.track_y[side]
-            v_side = float((b.v[c] + _cross(w_world, arm)) @ heading)
-        else:
-            spin = float(spins[side])
-            v_side = float(v_mean @ heading) - yaw_rate_mean * float(geo.track_y[side])
-        out[f"sprocket_speed_{_SIDE[side]}"] = spin
-        v_track = spin * geo.chain_radius
-        out[f"slip_{_SIDE[side]}"] = (v_track - v_side) / max(abs(v_track), SLIP_SPEED_FLOOR)
-        # tension: pin force along the chain direction of link a, free top-span pins
-        rows = top_run_pins(b, index, geo, side, pin_rows[side], rot)
-        if rows.size == 0:
-            rows = pin_rows[side]
-        a_rows = index.links[side].start + (rows - pin_rows[side][0])
-        ylink = rot[a_rows][:, :, 1]
-        out[f"track_tension_{_SIDE[side]}"] = float(np.mean(
-            np.einsum("ij,ij->i", pin_force[rows], ylink)))
-        sl = slice(0, n_left) if side == 0 else slice(n_left, link_sinkage.shape[0])
-        touching = link_pressure[sl] > 0.0
-        count = touching.sum(axis=1)
-        links_in = count > 0
-        if links_in.any():
-            per_link = (link_sinkage[sl] * touching).sum(axis=1)[links_in] / count[links_in]
-            out[f"sinkage_{_SIDE[side]}"] = float(per_link.mean())
-        else:
-            out[f"sinkage_{_SIDE[side]}"] = 0.0
-        f = wheel_force[road_wheel_rows[side]]
-        loads = np.sqrt((f * f).sum(axis=1))
-        for st in range(index.n_wheels):
-            out[f"road_wheel_load_{_SIDE[side]}_{st + 1}"] = float(loads[st])
-    return {k: out[k] for k in output_names(index.n_wheels)}
+    if step_means is None:
+        r0, yaw0, spins, means = b.r[chassis], 0.0, np.zeros(2), False
+    else:
+        (r0, yaw0, spins), means = step_means, True
+    fill_outputs(b.r, b.q, b.v, b.w, chassis, rot, layout.slots, layout.wheel_slots,
+                 layout.links, layout.pins, layout.pin_off, layout.wheels, layout.sprockets,
+                 layout.geometry, pin_force, wheel_force, link_sinkage, link_pressure,
+                 float(vz_start), float(dt), r0, float(yaw0), spins, means,
+                 SLIP_SPEED_FLOOR, out)

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from ..terrain.kernel import ray_to_surface, soil_index_point
+from ..terrain.kernel import TOLERANCE, height_gradient, ray_to_surface, soil_index_point
 from ..terrain.memory_kernel import read_cell, write_footprint
 from ._numba_cache import install as _install_stamped_cache
 from .laws import point_stresses
@@ -46,6 +46,19 @@ LIFTED = 0.25
 # soil; the top run and links turning round the sprocket/idler cannot, and a near-horizontal
 # ray would make the terrain's ray iteration ill-conditioned.
 FACING_MIN = 0.2
+
+
+@njit(cache=True, inline="always")
+def _above_ground(px, py, pz, kind, params, grid, grid_meta):
+    """Whether the point is at or above the ground right below it (within the ray's
+    tolerance). Then the ray along the link normal finds no sinkage: its first evaluation is
+    this same gap, and a gap <= ``TOLERANCE`` gives a crossing at s <= 0 or none
+    (:func:`..terrain.kernel.ray_crossing`). One surface evaluation instead of the ray's
+    march: out-of-contact sub-areas of facing links (the track's rising runs, links lifted
+    between wheels, the lower run above a ditch floor) cost ~2.6 evaluations a ray
+    (``benchmarks/bench_ditch.py --kernels``)."""
+    z, _zx, _zy = height_gradient(px, py, kind, params, grid, grid_meta)
+    return z - pz <= TOLERANCE
 
 
 @njit(cache=True)
@@ -145,6 +158,9 @@ def link_soil_wrench(pos, rot, vel, omega, sub_offsets, sub_area, width_b,
             px = pos[i, 0] + rx
             py = pos[i, 1] + ry
             pz = pos[i, 2] + rz
+            if _above_ground(px, py, pz, kind, params, grid, grid_meta):
+                _leave_contact(state, pressure, sinkage, i, s)
+                continue
             delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(
                 px, py, pz, u3x, u3y, u3z, kind, params, grid, grid_meta)
             if delta != delta:
@@ -303,13 +319,18 @@ def link_soil_wrench_memory(pos, rot, vel, omega, sub_offsets, sub_area, sub_hal
             px = pos[i, 0] + rx
             py = pos[i, 1] + ry
             pz = pos[i, 2] + rz
-            delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(
-                px, py, pz, u3x, u3y, u3z, kind, params, grid, grid_meta)
+            contact_state = state[i, s, S_IN_CONTACT]
+            if contact_state <= 0.5 and _above_ground(px, py, pz, kind, params, grid,
+                                                      grid_meta):
+                # no sinkage, as the ray would find; not parting, so its crossing is unused
+                delta, gx, gy, nx, ny, nz = 0.0, px, py, 0.0, 0.0, 1.0
+            else:
+                delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(
+                    px, py, pz, u3x, u3y, u3z, kind, params, grid, grid_meta)
             if delta != delta:
                 raise ValueError("link_soil_wrench: the terrain returned a NaN sinkage "
                                  "(non-finite link pose or terrain data)")
             facing = u3x * nx + u3y * ny + u3z * nz
-            contact_state = state[i, s, S_IN_CONTACT]
             if delta <= 0.0 or facing < FACING_MIN:
                 if contact_state > 0.5:  # parting: the soil keeps its memory
                     _record_parting(field, state, i, s, gx, gy, e2x, e2y, sub_half,
