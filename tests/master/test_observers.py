@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim.master import Algorithm, CsvWriter, Master, MemoryRecorder, read_csv
+from cosim.master import Algorithm, CsvWriter, Master, MemoryRecorder, observers, read_csv
 
 
 def test_csv_has_time_and_every_output_as_component_port_with_units_beside(make_fmu, tmp_path):
@@ -57,8 +57,8 @@ def test_decimation_keeps_the_last_point_and_selection_picks_columns(make_fmu, t
     assert data["time"].tolist() == [0.0, 0.4, 0.8, 1.0]
 
 
-def test_rows_are_on_disk_while_the_run_is_going(make_fmu, tmp_path):
-    out = tmp_path / "results.csv"
+def _peek_run(make_fmu, out):
+    """Lines in the file at each recorded point, and the rows read back after the run."""
     seen = []
 
     class Peek:
@@ -74,7 +74,20 @@ def test_rows_are_on_disk_while_the_run_is_going(make_fmu, tmp_path):
     dq = make_fmu("dahlquist", "dq")
     Master([dq], algorithm=Algorithm(step=0.1), observers=[CsvWriter(out), Peek()],
            hold=["dq.u"]).run(0.5)
+    return seen, read_csv(out)
+
+
+def test_rows_wait_at_most_the_flush_interval(make_fmu, tmp_path, monkeypatch):
+    """Rows are buffered (a write and flush per 1 ms step cost tens of us, issue 14) and
+    written within FLUSH_INTERVAL; with an interval of 0 each row is on disk at once."""
+    monkeypatch.setattr(observers, "FLUSH_INTERVAL", 3600.0)
+    seen, data = _peek_run(make_fmu, tmp_path / "held.csv")
+    assert seen == [1] * 6  # the header only: every row waits in memory ...
+    assert data["time"].size == 6  # ... and finish writes them all
+    monkeypatch.setattr(observers, "FLUSH_INTERVAL", 0.0)
+    seen, data = _peek_run(make_fmu, tmp_path / "at_once.csv")
     assert seen == [2, 3, 4, 5, 6, 7]  # header + every row written so far, before finish
+    assert data["time"].size == 6
 
 
 def test_read_csv_ignores_a_row_cut_off_mid_write(tmp_path):
