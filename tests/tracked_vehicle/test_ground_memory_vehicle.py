@@ -93,8 +93,9 @@ def test_per_contact_keeps_no_memory_and_refuses_a_ground_state(tmp_path):
 
 def test_per_contact_reproduces_the_paper_model_of_before_the_ground_memory():
     """shear_memory = 'per_contact' gives back the numbers of b30c6a2 (the same on d64b4bd,
-    the vehicle face, for an unsettled start) bit for bit; only the slip changes, by its new
-    track-speed definition: 1 − s_new = (1 − s_old)·R_p/(N p/2π)."""
+    the vehicle face, for an unsettled start) to rounding (1e-14: the outputs are computed in one
+    compiled pass since issue 14, which moved one in the last bit); only the slip changes, by its
+    new track-speed definition: 1 − s_new = (1 − s_old)·R_p/(N p/2π)."""
     import json
     from pathlib import Path
 
@@ -117,8 +118,8 @@ def test_per_contact_reproduces_the_paper_model_of_before_the_ground_memory():
             if name.startswith("slip"):
                 expected = 1.0 - (1.0 - value) * g.pitch_radius / g.chain_radius
                 assert out[name] == pytest.approx(expected, abs=1e-14), name
-            else:
-                assert out[name] == value, name
+            else:  # outputs come from one compiled pass since issue 14: equal to an ulp or two
+                assert out[name] == pytest.approx(value, rel=1e-14, abs=1e-300), name
 
 
 def test_superelement_write_on_a_full_pool_stops_the_step_naming_the_budget(monkeypatch):
