@@ -69,7 +69,6 @@ def _scenario(seconds: float):
 def run_chain(seconds: float) -> dict:
     """One chain run; wall time per macro step and per component [s]."""
     from cosim import run as run_module
-    from cosim.master import Master
     from cosim.master.observers import CsvWriter
 
     scenario = _scenario(seconds)
@@ -77,11 +76,7 @@ def run_chain(seconds: float) -> dict:
         out = Path(tmp)
         (out / run_module.TERRAIN_FILE).write_text(run_module.terrain_file_text(scenario))
         comps = run_module.system_components(scenario, out, run_module.vehicle_from_fmu)
-        period = max(run_module._sample_period(c) for c in comps)
-        master = Master(comps, connections=run_module.connections(scenario),
-                        algorithm=run_module.algorithm(scenario, period),
-                        events=run_module.events(scenario),
-                        wire_by_name=scenario.system.wire_by_name)
+        master = run_module.system_master(scenario, comps)
         w = master.wiring
         master.observers.append(CsvWriter(out / "results.csv", every=1,
                                           strings=w.string_labels))

@@ -105,7 +105,7 @@ def _modules(suffix: str) -> list[types.ModuleType]:
 def run_chain(seconds: float) -> dict:
     """One chain run of the main job; CPU time per macro step, in total and by part [s]."""
     from cosim import run as run_module
-    from cosim.master import Master, algorithms
+    from cosim.master import algorithms
     from cosim.master.observers import CsvWriter
     from cosim.scenario import load_scenario
 
@@ -115,11 +115,7 @@ def run_chain(seconds: float) -> dict:
         out = Path(tmp)
         (out / run_module.TERRAIN_FILE).write_text(run_module.terrain_file_text(scenario))
         comps = run_module.system_components(scenario, out, run_module.vehicle_from_fmu)
-        period = max(run_module._sample_period(c) for c in comps)
-        master = Master(comps, connections=run_module.connections(scenario),
-                        algorithm=run_module.algorithm(scenario, period),
-                        events=run_module.events(scenario),
-                        wire_by_name=scenario.system.wire_by_name)
+        master = run_module.system_master(scenario, comps)
         csv = CsvWriter(out / "results.csv", every=scenario.outputs.decimation,
                         strings=master.wiring.string_labels)
         cpu, advance_steps = _Cpu(), []

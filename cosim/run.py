@@ -407,15 +407,11 @@ def check_system(scenario: Scenario) -> Any:
         Naming the scenario file and what is wrong with the system.
     """
     from .errors import ScenarioError
-    from .master import Master
 
     components: list[Component] = []
     try:
         components = system_components(scenario, Path("."), vehicle_ports, code_stand_in=True)
-        sample_period = max(_sample_period(c) for c in components)
-        return Master(components, connections=connections(scenario),
-                      algorithm=algorithm(scenario, sample_period), events=events(scenario),
-                      wire_by_name=scenario.system.wire_by_name)
+        return system_master(scenario, components)
     except ScenarioError:
         raise
     except CosimError as exc:
@@ -423,6 +419,23 @@ def check_system(scenario: Scenario) -> Any:
     finally:
         for component in components:
             component.terminate()
+
+
+def system_master(scenario: Scenario, components: Sequence[Component]) -> Any:
+    """The scenario's master over ``components``: its connections, its algorithm (at the
+    components' sample period), its events and its wiring rule.
+
+    Returns
+    -------
+    cosim.master.Master
+        Configured, not run; the components stay the caller's to terminate on error.
+    """
+    from .master import Master
+
+    sample_period = max((_sample_period(c) for c in components), default=0.0)
+    return Master(list(components), connections=connections(scenario),
+                  algorithm=algorithm(scenario, sample_period), events=events(scenario),
+                  wire_by_name=scenario.system.wire_by_name)
 
 
 def connections(scenario: Scenario) -> dict[str, str]:
@@ -527,7 +540,6 @@ def run(
         initialisation): nothing was computed, so there is nothing to keep but
         ``scenario.toml``.
     """
-    from .master import Master
     from .master.observers import CsvWriter
 
     for key, code, file, line in scenario.code_references:  # before anything is written
@@ -545,12 +557,7 @@ def run(
 
     components = system_components(scenario, out_dir, vehicle_factory)
     try:
-        links = connections(scenario)
-        sample_period = max(_sample_period(c) for c in components)
-        master = Master(components, connections=links,
-                        algorithm=algorithm(scenario, sample_period),
-                        events=events(scenario),
-                        wire_by_name=scenario.system.wire_by_name)
+        master = system_master(scenario, components)
     except BaseException:
         for component in components:
             component.terminate()
