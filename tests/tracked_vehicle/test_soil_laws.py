@@ -421,3 +421,46 @@ def test_sources_stamp_changes_with_a_source_file(tmp_path):
     sources_stamp.cache_clear()
     (tmp_path / "sub" / "b.py").write_text("y = 3\n")
     assert sources_stamp(tmp_path, ("a.py", "sub/b.py")) != before
+
+
+def _slope_soils():
+    """Every law branch a slope is taken on: Bekker (LETE sand), Bekker with its linear toe
+    (a low-n clay), the repetitive law and the firm law."""
+    lete = load_soil("lete_sand")
+    clay = dataclasses.replace(load_soil("heavy_clay_wes_40"), toe_stiffness=1.0e9)
+    return {"bekker": lete, "toe": clay, "repetitive": dataclasses.replace(lete,
+            law="repetitive"), "firm": load_soil("asphalt")}
+
+
+@pytest.mark.parametrize("name", ["bekker", "toe", "repetitive", "firm"])
+def test_pressure_slope_is_the_laws_pressure_and_its_derivative(name):
+    """``pressure_slope`` (the super-element's string solver's law) returns the pressure of
+    ``point_stresses`` bit for bit, and (away from the laws' corners) the derivative of it
+    along a path Δ̇(Δ) = Δ̇0 + r (Δ − Δ0) to a central difference's accuracy; with the
+    memory (``memory_pressure_slope``) the pressure of ``memory_point_stresses``."""
+    from fmus.tracked_vehicle.soil.laws import point_stresses, pressure_slope
+    from fmus.tracked_vehicle.soil.memory_law import (
+        memory_point_stresses,
+        memory_pressure_slope,
+    )
+
+    row = _slope_soils()[name].kernel_row()
+    b, r = 0.38, 40.0
+    checked = 0
+    for delta in np.geomspace(1.0e-5, 0.08, 23):
+        for rate in (-0.05, 0.0, 0.02):
+            for z_max in (0.0, 0.03):
+                p, slope = pressure_slope(row, b, delta, rate, r, z_max)
+                assert p == point_stresses(row, b, delta, rate, 0.0, 0.0, 0.0, 0.0, z_max)[0]
+                for rut, depth_max in ((0.0, 0.0), (0.004, 0.03)):
+                    pm, _ = memory_pressure_slope(row, b, delta, rate, r, rut, depth_max)
+                    assert pm == max(memory_point_stresses(row, b, delta, rate, rut,
+                                                           depth_max, 0.0, 0.0, 0.0, 0.0)[0],
+                                     0.0)
+                h = 1.0e-6 * delta
+                lo = pressure_slope(row, b, delta - h, rate - r * h, r, z_max)[0]
+                hi = pressure_slope(row, b, delta + h, rate + r * h, r, z_max)[0]
+                if lo > 0.0 and abs(delta - z_max) > 2.0 * h:
+                    assert slope == pytest.approx((hi - lo) / (2.0 * h), rel=1e-5)
+                    checked += 1
+    assert checked > 40

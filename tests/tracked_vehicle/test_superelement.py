@@ -15,7 +15,7 @@ from fmus.tracked_vehicle.assembly import assemble
 from fmus.tracked_vehicle.soil.laws import point_stresses
 from fmus.tracked_vehicle.soil.library import load_soil
 from fmus.tracked_vehicle.soil.memory_law import memory_point_stresses
-from fmus.tracked_vehicle.soil.parameters import soil_table
+from fmus.tracked_vehicle.soil.parameters import F_FIRM_STIFFNESS, F_K_C, F_K_PHI, F_N, soil_table
 from fmus.tracked_vehicle.superelement import kernel as K
 from fmus.tracked_vehicle.superelement.model import _firm_ground_as_janosi
 from fmus.tracked_vehicle.vehicle import VehicleOptions, create_vehicle
@@ -415,3 +415,95 @@ def test_a_parameters_file_asking_for_too_many_ground_points_is_refused(tmp_path
     with pytest.raises(ParameterError,
                        match=rf"points_per_wheel_arc.*at most {MAX_POINTS_PER_SPAN}"):
         load_superelement_parameters(bad)
+
+
+def _string_depth_false_position(remember, row, b, delta, delta_dot, rut, depth_prev, area,
+                                 k_string, k_taut, facing):
+    """The string solver before Newton's (false position with the Illinois modification, to
+    2^-40 of the bracket), as it was in the kernel: the reference for its roots."""
+    def balance(d):
+        share = (d - base) / (delta - base)
+        if remember:
+            p = memory_point_stresses(row, b, d, delta_dot * share, rut, depth_prev, 0.0, 0.0,
+                                      0.0, 0.0)[0]
+        else:
+            p = point_stresses(row, b, d, delta_dot * share, 0.0, 0.0, 0.0, 0.0, 0.0)[0]
+        y = (delta - d) / facing
+        return area * p - (k_string + k_taut * y * y) * y
+
+    base = rut if remember else 0.0
+    lo = max(rut, 0.0) if remember else 0.0
+    hi = delta
+    if hi <= lo or (k_string <= 0.0 and k_taut <= 0.0):
+        return delta
+    tol = (hi - lo) * 2.0**-40
+    g_lo = balance(lo)
+    if g_lo >= 0.0:
+        return lo
+    g_hi = balance(hi)
+    if g_hi <= 0.0:
+        return delta
+    d, last = lo, 0
+    for _ in range(40):
+        d_prev = d
+        d = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+        g = balance(d)
+        if g > 0.0:
+            hi, g_hi = d, g
+            if last == 1:
+                g_lo *= 0.5
+            last = 1
+        else:
+            lo, g_lo = d, g
+            if last == -1:
+                g_hi *= 0.5
+            last = -1
+        if g == 0.0 or abs(d - d_prev) <= tol or hi - lo <= tol:
+            break
+    return d
+
+
+@pytest.mark.parametrize("soil", ["lete_sand", "asphalt"])
+@pytest.mark.parametrize("remember", [False, True])
+def test_string_depth_finds_the_root_false_position_found(soil, remember):
+    """Newton's string solver (``string_depth``) against the false position it replaced, on
+    2000 random string points (depth 0.05-60 mm, rates of ±1 m/s, tensions and spans of the
+    M113's belt, faces up to 70° from the surface, ruts and earlier depths with the memory):
+    the same root to 2^-39 of the bracket (measured: within 2^-41 on these and on the
+    strings of a straight run and of the paper's ditch, per contact and with the memory),
+    the same rate in the same share, and the fast unloadings whose balance can have more than
+    one root (solved by false position still) bit for bit."""
+    row = load_soil(soil).kernel_row()
+    rng = np.random.default_rng(18)
+    b = 0.381
+    worst = 0.0
+    slow = 0
+    for _ in range(2000):
+        delta = 10.0 ** rng.uniform(-4.3, -1.2)
+        delta_dot = rng.choice([1.0, 0.01]) * rng.uniform(-1.0, 1.0)
+        rut = rng.uniform(-0.5, 0.9) * delta if remember else 0.0
+        depth_prev = rut + rng.uniform(0.0, 2.0) * delta if remember else 0.0
+        area = rng.uniform(0.02, 0.1)
+        k_string = 10.0 ** rng.uniform(4.0, 6.5)
+        k_taut = 10.0 ** rng.uniform(5.0, 7.5) * rng.choice([0.0, 1.0])
+        facing = rng.uniform(0.35, 1.0)
+        args = (remember, row, b, delta, delta_dot, rut, depth_prev, area, k_string, k_taut,
+                facing)
+        d, rate = K.string_depth(*args)
+        d_old = _string_depth_false_position(*args)
+        base = rut if remember else 0.0
+        lo = max(rut, 0.0) if remember else 0.0
+        assert lo <= d <= delta
+        if delta > lo:
+            worst = max(worst, abs(d - d_old) / (delta - lo))
+            assert rate == delta_dot * (d - base) / (delta - base) or d == delta
+        y = (delta - lo) / facing  # the string's balance at lo (no soil pressure there)
+        g_lo = -(k_string + k_taut * y * y) * y
+        k = row[F_FIRM_STIFFNESS] if soil == "asphalt" else row[F_K_C] / b + row[F_K_PHI]
+        guess = lo + (-g_lo / (area * k)) ** (1.0 if soil == "asphalt" else 1.0 / row[F_N])
+        if delta > lo and not K._string_rises(remember, row, delta, delta_dot, base, g_lo,
+                                              guess, area, k_string, facing):
+            assert d == d_old  # false position still, where the root may not be one
+            slow += 1
+    assert slow > 50
+    assert worst <= 2.0**-39

@@ -109,6 +109,66 @@ def virgin_pressure(row, k, delta):
 
 
 @njit(cache=True, inline="always")
+def virgin_pressure_slope(row, k, delta):
+    """:func:`virgin_pressure` [Pa] (the same value, bit for bit) and its slope dp/dΔ [Pa/m]
+    (Δ > 0), from the one power: n k Δ^n / Δ on the curve, k_toe on the toe."""
+    n = row[F_N]
+    p = k * delta**n
+    k_toe = row[F_TOE_STIFFNESS]
+    if k_toe > 0.0 and n < 1.0 and k_toe * delta < p:
+        return k_toe * delta, k_toe
+    return p, n * p / delta
+
+
+@njit(cache=True, inline="always")
+def pressure_slope(row, width_b, delta, delta_dot, rate_slope, z_max):
+    """The normal pressure of :func:`point_stresses` and its slope along a path.
+
+    For a root finder on the depth (the super-element's string points): the pressure is the
+    one :func:`point_stresses` returns for the same arguments, bit for bit, and its
+    derivative is taken along a path on which the sinkage rate changes with the sinkage at
+    ``rate_slope``, so that no second power is needed for it.
+
+    Parameters
+    ----------
+    row : float64[N_SOIL_FIELDS]
+        Soil kernel row.
+    width_b : float
+        Bekker width b [m].
+    delta, delta_dot : float
+        Sinkage [m] and its rate [m/s].
+    rate_slope : float
+        dΔ̇/dΔ along the path [1/s].
+    z_max : float
+        Largest sinkage of the contact [m] (the repetitive law's unloading line).
+
+    Returns
+    -------
+    p, dp_ddelta : float
+        Pressure [Pa] (≥ 0) and its derivative [Pa/m] (0 where the pressure is 0).
+    """
+    if delta <= 0.0:
+        return 0.0, 0.0
+    code = int(row[F_LAW])
+    if code == LAW_FIRM:
+        p = row[F_FIRM_STIFFNESS] * delta + row[F_FIRM_DAMPING] * delta_dot
+        slope = row[F_FIRM_STIFFNESS] + row[F_FIRM_DAMPING] * rate_slope
+    else:
+        k = row[F_K_C] / width_b + row[F_K_PHI]
+        if code == LAW_REPETITIVE and delta < z_max:
+            p_u, k_u = unloading_line(row, k, z_max)
+            p_static = max(p_u - k_u * (z_max - delta), 0.0)
+            s_static = k_u if p_static > 0.0 else 0.0
+        else:
+            p_static, s_static = virgin_pressure_slope(row, k, delta)
+        p = p_static + row[F_DAMPING] * delta_dot
+        slope = s_static + row[F_DAMPING] * rate_slope
+    if p <= 0.0:
+        return 0.0, 0.0
+    return p, slope
+
+
+@njit(cache=True, inline="always")
 def janosi_shear(row, p, j_long, j_lat):
     """Janosi–Hanamoto shear stresses on the link along +u'2 and +u'1 [Pa].
 

@@ -60,9 +60,11 @@ from ._numba_cache import install as _install_stamped_cache
 from .laws import (
     firm_stresses,
     janosi_shear,
+    pressure_slope,
     unloading_line,
     unloading_slope,
     virgin_pressure,
+    virgin_pressure_slope,
 )
 from .parameters import (
     F_DAMPING,
@@ -118,6 +120,50 @@ def memory_pressure(row, width_b, depth, depth_rate, rut, depth_max):
         p_static = max(p_u - k_u * (depth_max - depth), 0.0)
     p = p_static + row[F_DAMPING] * depth_rate
     return max(p, 0.0), depth_max, rut
+
+
+@njit(cache=True, inline="always")
+def memory_pressure_slope(row, width_b, depth, depth_rate, rate_slope, rut, depth_max):
+    """The pressure of :func:`memory_point_stresses` and its slope along a path.
+
+    The pressure is the one :func:`memory_point_stresses` returns for the same depth, rate
+    and memory (bit for bit; on firm ground the penalty law's); its derivative is taken along
+    a path on which the rate changes with the depth at ``rate_slope`` (see
+    :func:`~.laws.pressure_slope`).
+
+    Parameters
+    ----------
+    row : float64[N_SOIL_FIELDS]
+        Soil kernel row.
+    width_b : float
+        Bekker width b [m].
+    depth, depth_rate : float
+        Depth below the original surface [m] and its rate [m/s].
+    rate_slope : float
+        d(depth rate)/d(depth) along the path [1/s].
+    rut, depth_max : float
+        The soil's rut depth and largest earlier depth [m].
+
+    Returns
+    -------
+    p, dp_ddepth : float
+        Pressure [Pa] (≥ 0) and its derivative [Pa/m] (0 where the pressure is 0).
+    """
+    if int(row[F_LAW]) == LAW_FIRM:
+        return pressure_slope(row, width_b, depth, depth_rate, rate_slope, 0.0)
+    if depth <= rut or depth <= 0.0:
+        return 0.0, 0.0
+    k = row[F_K_C] / width_b + row[F_K_PHI]
+    if depth >= depth_max:
+        p_static, s_static = virgin_pressure_slope(row, k, depth)
+    else:
+        p_u, k_u = unloading_line(row, k, depth_max)
+        p_static = max(p_u - k_u * (depth_max - depth), 0.0)
+        s_static = k_u if p_static > 0.0 else 0.0
+    p = p_static + row[F_DAMPING] * depth_rate
+    if p <= 0.0:
+        return 0.0, 0.0
+    return p, s_static + row[F_DAMPING] * rate_slope
 
 
 @njit(cache=True, inline="always")
@@ -178,6 +224,7 @@ def memory_point_stresses(row, width_b, depth, depth_rate, rut, depth_max, j_lon
 __all__ = [
     "memory_point_stresses",
     "memory_pressure",
+    "memory_pressure_slope",
     "plastic_depth",
     "shear_from_soil",
     "shear_to_soil",

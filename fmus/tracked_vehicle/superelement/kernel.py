@@ -46,18 +46,22 @@ from ..ports import INPUT_NAMES, OUTPUT_NAMES, rut_profile_ports
 from ..rigid import apply_force, rotation_into
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
-from ..soil.laws import janosi_shear, point_stresses
+from ..soil.laws import janosi_shear, point_stresses, pressure_slope
 from ..soil.link_force import FACING_MIN, MEMORY_WRITE_STEP
-from ..soil.memory_law import memory_point_stresses
+from ..soil.memory_law import memory_point_stresses, memory_pressure_slope
 from ..soil.parameters import (
     F_COHESION,
+    F_DAMPING,
+    F_FIRM_DAMPING,
     F_FIRM_MU,
+    F_FIRM_STIFFNESS,
     F_K_C,
     F_K_PHI,
     F_K_SHEAR,
     F_LAW,
     F_N,
     F_TAN_PHI,
+    F_TOE_STIFFNESS,
     LAW_BEKKER,
     LAW_FIRM,
 )
@@ -598,7 +602,7 @@ RESISTANCE_V_EPS = 0.05  # speed over which a resistance's direction turns at st
 # arms' different deflections, a few degrees, and keeps the ground's frame
 EDGE_FACING = (0.866, 0.966)
 STRING_TOLERANCE = 2.0**-40  # a string point's soil depth to this share of its bracket
-STRING_ITERATIONS = 40  # at most (false position; bisection needed all 40)
+STRING_ITERATIONS = 40  # at most (Newton takes ~4, false position took ~9, bisection 40)
 
 
 @njit(cache=True)
@@ -1349,15 +1353,14 @@ def _end_wheel_depth(end_ray, c, kind, params, grid, grid_meta):
 
 
 @njit(cache=True, _nrt=False)
-def _law_pressure(remember, row, b, depth, depth_rate, rut, depth_prev):
-    """Soil pressure at a point [Pa] from the law the point uses (with or without memory).
-
-    No law's pressure depends on the shear state or the slip, so both are passed as zero:
-    the shear, which the pressure does not need, is then not computed (an exp each)."""
+def _law_pressure_slope(remember, row, b, depth, depth_rate, rate_slope, rut, depth_prev):
+    """Soil pressure at a point [Pa] from the law the point uses (with or without memory),
+    and its slope [Pa/m] along a path whose rate changes with the depth at ``rate_slope``
+    [1/s] (``soil.laws.pressure_slope``; no law's pressure depends on the shear state or the
+    slip, which are not computed)."""
     if remember:
-        return _memory_stresses(row, b, depth, depth_rate, rut, depth_prev, 0.0, 0.0, 0.0,
-                                0.0)[0]
-    return _point_stresses(row, b, depth, depth_rate, 0.0, 0.0, 0.0, 0.0)[0]
+        return memory_pressure_slope(row, b, depth, depth_rate, rate_slope, rut, depth_prev)
+    return pressure_slope(row, b, depth, depth_rate, rate_slope, 0.0)
 
 
 @njit(cache=True, _nrt=False)
@@ -1376,9 +1379,13 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
     (tensioner and stretch in series) answers with that much more tension; ``k_taut`` =
     K L² / (2 a² (L − a)²) is the force it adds (a belt pressed by an edge grows taut). The
     extra tension is the point's own: the other points' deflections are not added to it.
-    Solved on d over [rut, delta] by false position with the Illinois modification (the
-    force balance is a smooth, rising function of d, so it converges superlinearly: a handful
-    of law evaluations instead of bisection's 40), to 2^-40 of the bracket, as bisection did.
+
+    Solved on d over [rut, delta] to 2^-40 of the bracket. Where the balance is known to rise
+    with d (no unloading rate, or one whose damping cannot outweigh the soil's and the
+    string's stiffness: :func:`_string_rises`) its one root is found by :func:`_string_newton`
+    (about four powers a point); elsewhere (a fast unloading, whose damping can make the
+    balance fall and have more than one root) by :func:`_string_false_position`, the
+    solver this one was before, which picks the same root as it did.
 
     Returns
     -------
@@ -1391,22 +1398,132 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
     hi = delta
     if hi <= lo or (k_string <= 0.0 and k_taut <= 0.0):
         return delta, delta_dot
-    tol = (hi - lo) * STRING_TOLERANCE
-    g_lo = _string_balance(remember, row, b, lo, delta, delta_dot, base, rut, depth_prev, area,
-                           k_string, k_taut, facing)
+    rate_slope = delta_dot / (delta - base)
+    g_lo = _string_balance(remember, row, b, lo, delta, delta_dot, base, rate_slope, rut,
+                           depth_prev, area, k_string, k_taut, facing)[0]
     if g_lo >= 0.0:  # the soil alone holds the string at its shallowest depth
         return lo, delta_dot * (lo - base) / (delta - base)
-    g_hi = _string_balance(remember, row, b, hi, delta, delta_dot, base, rut, depth_prev, area,
-                           k_string, k_taut, facing)  # no deflection: the soil's force alone
+    # the first guess: the depth at which the soil's virgin curve (the firm law's line) alone
+    # carries the undeflected string's force, a few per cent above the root where the soil
+    # is the stiffer of the two
+    if int(row[F_LAW]) == LAW_FIRM:
+        guess = lo + -g_lo / (area * row[F_FIRM_STIFFNESS])
+    else:
+        guess = lo + (-g_lo / (area * (row[F_K_C] / b + row[F_K_PHI]))) ** (1.0 / row[F_N])
+    if _string_rises(remember, row, delta, delta_dot, base, g_lo, guess, area, k_string,
+                     facing):
+        d = _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut,
+                           depth_prev, area, k_string, k_taut, facing, lo, g_lo, guess)
+    else:
+        d = _string_false_position(remember, row, b, delta, delta_dot, base, rate_slope,
+                                   rut, depth_prev, area, k_string, k_taut, facing, lo, g_lo)
+    return d, delta_dot * (d - base) / (delta - base)
+
+
+@njit(cache=True, inline="always")
+def _string_rises(remember, row, delta, delta_dot, base, g_lo, guess, area, k_string,
+                  facing):
+    """Whether the string's balance g(d) surely rises over its bracket (one root).
+
+    g' = area (p_s' + C δ̇ / (delta − base)) + (k_string + 3 k_taut y²) / facing, with p_s the
+    soil's static pressure (never falling in d) and C its damping; where the damped pressure
+    is cut to 0, g' is the string's alone. So g rises when δ̇ >= 0, and when δ̇ < 0 if
+    area C |δ̇| / (delta − base) stays below the string's k_string / facing plus a bound of
+    area p_s' below. The bound is 0 but for the virgin curve without memory (n <= 1, no toe),
+    whose slope n p_s / d falls with d: at most n p_s(delta) / delta >= n p_s(guess) / delta
+    over the bracket, p_s(guess) = −g_lo / area (the guess's definition), when the guess lies
+    in it; and for the firm law, whose slope is its stiffness.
+    """
+    if delta_dot >= 0.0:
+        return True
+    soil = 0.0
+    if int(row[F_LAW]) == LAW_FIRM:
+        soil = area * row[F_FIRM_STIFFNESS]
+        damping = row[F_FIRM_DAMPING]
+    else:
+        damping = row[F_DAMPING]
+        if not remember and row[F_N] <= 1.0 and row[F_TOE_STIFFNESS] <= 0.0 \
+                and guess <= delta:
+            soil = 0.5 * row[F_N] * -g_lo / delta  # with a margin of 2
+    return area * damping * -delta_dot / (delta - base) < soil + k_string / facing
+
+
+@njit(cache=True, inline="always")
+def _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut, depth_prev,
+                   area, k_string, k_taut, facing, lo, g_lo, guess):
+    """The one root of a rising string balance (:func:`string_depth`) [m].
+
+    Newton's method with the law's analytic slope (``soil.laws.pressure_slope``) from
+    ``guess``, kept in the bracket [lo, delta]: a step that would leave it is a false-position
+    step (Illinois) instead, after the full depth has been evaluated. The root is taken to
+    2^-40 of the bracket, as false position (and bisection before it) took it: a step below
+    that ends the search, and so does one whose quadratic successor would be (a step's cube
+    below that tolerance times the previous step's square, with a margin of 16).
+    """
+    hi = delta
+    tol = (hi - lo) * STRING_TOLERANCE
+    g_hi = math.inf  # g(delta) = area p(delta) >= 0, evaluated only when a step needs it
+    d = guess if lo < guess < hi else hi
+    last = 0  # which end moved last (+1 hi, -1 lo): Illinois halves the stale end's value
+    step_prev = 0.0  # the last Newton step's length (0: the last step was not Newton's)
+    for _ in range(STRING_ITERATIONS):
+        g, slope = _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope,
+                                   rut, depth_prev, area, k_string, k_taut, facing)
+        if d >= delta and g <= 0.0:  # no soil pressure even at the full depth: no deflection
+            return delta
+        if g == 0.0:
+            break
+        if g > 0.0:
+            hi, g_hi = d, g
+            if last == 1:
+                g_lo *= 0.5
+            last = 1
+        else:
+            lo, g_lo = d, g
+            if last == -1:
+                g_hi *= 0.5
+            last = -1
+        d_new = d - g / slope if slope > 0.0 else hi
+        step = abs(d_new - d)
+        if step <= tol:  # converged (a step within the tolerance may round onto an end)
+            return min(max(d_new, lo), hi)
+        if lo < d_new < hi:
+            quadratic = step_prev > 0.0 and 16.0 * step * step * step <= tol * step_prev \
+                * step_prev
+            step_prev = step
+        elif g_hi == math.inf:  # the full depth not yet evaluated: evaluate it
+            d_new, quadratic, step_prev = delta, False, 0.0
+        else:
+            d_new = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            quadratic, step_prev = False, 0.0
+            if abs(d_new - d) <= tol:
+                return d_new
+        d = d_new
+        if quadratic or hi - lo <= tol:
+            break
+    return d
+
+
+@njit(cache=True, inline="always")
+def _string_false_position(remember, row, b, delta, delta_dot, base, rate_slope, rut,
+                           depth_prev, area, k_string, k_taut, facing, lo, g_lo):
+    """A root of the string balance (:func:`string_depth`) by false position with the
+    Illinois modification from the bracket [lo, delta] [m], to 2^-40 of it (the solver of
+    every string point before :func:`_string_newton`, unchanged: the same root where the
+    balance may have more than one)."""
+    hi = delta
+    tol = (hi - lo) * STRING_TOLERANCE
+    g_hi = _string_balance(remember, row, b, hi, delta, delta_dot, base, rate_slope, rut,
+                           depth_prev, area, k_string, k_taut, facing)[0]
     if g_hi <= 0.0:  # no soil pressure even at the full depth: the string does not deflect
-        return delta, delta_dot
+        return delta
     d = lo
     last = 0  # which end moved last (+1 hi, -1 lo): Illinois halves the stale end's value
     for _ in range(STRING_ITERATIONS):
         d_prev = d
         d = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
-        g = _string_balance(remember, row, b, d, delta, delta_dot, base, rut, depth_prev, area,
-                            k_string, k_taut, facing)
+        g = _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope, rut,
+                            depth_prev, area, k_string, k_taut, facing)[0]
         if g > 0.0:
             hi, g_hi = d, g
             if last == 1:
@@ -1419,17 +1536,20 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
             last = -1
         if g == 0.0 or abs(d - d_prev) <= tol or hi - lo <= tol:
             break
-    return d, delta_dot * (d - base) / (delta - base)
+    return d
 
 
 @njit(cache=True, inline="always")
-def _string_balance(remember, row, b, d, delta, delta_dot, base, rut, depth_prev, area,
-                    k_string, k_taut, facing):
-    """Soil force less string force at soil depth d [N] (> 0: the soil pushes harder)."""
+def _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope, rut, depth_prev,
+                    area, k_string, k_taut, facing):
+    """Soil force less string force at soil depth d [N] (> 0: the soil pushes harder), and
+    its derivative in d [N/m] (> 0)."""
     share = (d - base) / (delta - base)
-    p = _law_pressure(remember, row, b, d, delta_dot * share, rut, depth_prev)
+    p, dp = _law_pressure_slope(remember, row, b, d, delta_dot * share, rate_slope, rut,
+                                depth_prev)
     y = (delta - d) / facing
-    return area * p - (k_string + k_taut * y * y) * y
+    ky = k_taut * y * y
+    return area * p - (k_string + ky) * y, area * dp + (k_string + 3.0 * ky) / facing
 
 
 # compiled on its own (see "stages" above), with the step's error model (see advance)
