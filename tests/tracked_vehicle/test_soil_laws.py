@@ -464,3 +464,21 @@ def test_pressure_slope_is_the_laws_pressure_and_its_derivative(name):
                     assert slope == pytest.approx((hi - lo) / (2.0 * h), rel=1e-5)
                     checked += 1
     assert checked > 40
+
+
+def test_janosi_shear_step_is_janosis_shear_at_both_displacements():
+    """``janosi_shear_step`` (the super-element's finite difference of the shear): the shear
+    at (j_long, j_lat) bit for bit, and at the stepped displacements to rounding of the
+    stress (1e-15 of c + p tan φ), on both sides of 0, across it and at it."""
+    from fmus.tracked_vehicle.soil.laws import janosi_shear, janosi_shear_step
+
+    row = load_soil("lete_sand").kernel_row()
+    p = 4.0e4
+    tau_max = 1300.0 + p * math.tan(math.radians(31.1))
+    for dj in (1.0e-9, 2.0e-7, 1.0e-5, 5.0e-3):
+        for j in (-0.05, -1.0e-3, -1.5e-7, -dj, 0.0, 1.0e-8, 3.0e-4, 0.2):
+            tl, tt, tl2, tt2 = janosi_shear_step(row, p, j, -0.7 * j, dj)
+            assert (tl, tt) == janosi_shear(row, p, j, -0.7 * j)
+            want = janosi_shear(row, p, j + dj, -0.7 * j + dj)
+            assert tl2 == pytest.approx(want[0], rel=0.0, abs=1e-15 * tau_max)
+            assert tt2 == pytest.approx(want[1], rel=0.0, abs=1e-15 * tau_max)

@@ -194,6 +194,56 @@ def janosi_shear(row, p, j_long, j_lat):
 
 
 @njit(cache=True, inline="always")
+def _janosi_and_step(tau_max, j, dj, k_shear):
+    """Janosi's stress [Pa] at the shear displacement j and at j + dj [m] (one direction;
+    dj > 0), the second from the first's exponential where both lie on one side of 0 and
+    dj / K < 1e-3: e^(−|j + dj|/K) = e^(−|j|/K) e^(∓dj/K), the second factor by its Taylor
+    series to the fourth power (the fifth, (1e-3)^5 / 120, lies below double precision)."""
+    if j == 0.0:
+        tau = 0.0
+        e = 1.0
+    else:
+        e = math.exp(-abs(j) / k_shear)
+        tau = -math.copysign(tau_max * (1.0 - e), j)
+    j2 = j + dj
+    if j2 == 0.0:
+        return tau, 0.0
+    if j != 0.0 and (j > 0.0) == (j2 > 0.0) and dj < 1.0e-3 * k_shear:
+        r = math.copysign(dj, j) / k_shear
+        f = 1.0 - r * (1.0 - r * (0.5 - r * (1.0 / 6.0 - r * (1.0 / 24.0))))
+        return tau, -math.copysign(tau_max * (1.0 - e * f), j2)
+    return tau, -math.copysign(tau_max * (1.0 - math.exp(-abs(j2) / k_shear)), j2)
+
+
+@njit(cache=True, inline="always")
+def janosi_shear_step(row, p, j_long, j_lat, dj):
+    """:func:`janosi_shear` at (j_long, j_lat) (the same values, bit for bit) and at
+    (j_long + dj, j_lat + dj) (to rounding), with one exponential a direction: for a
+    finite-difference slope of the shear in the slip (the super-element's implicit shear).
+
+    Parameters
+    ----------
+    row : float64[N_SOIL_FIELDS]
+        Soil kernel row.
+    p : float
+        Normal pressure [Pa], ≥ 0.
+    j_long, j_lat : float
+        Shear displacements along u'2 and u'1 [m].
+    dj : float
+        The step of both [m], > 0.
+
+    Returns
+    -------
+    tau_long, tau_lat, tau_long_step, tau_lat_step : float
+        The stresses at the displacements and at the stepped ones [Pa].
+    """
+    tau_max = row[F_COHESION] + p * row[F_TAN_PHI]
+    tau_l, tau_l2 = _janosi_and_step(tau_max, j_long, dj, row[F_K_SHEAR])
+    tau_t, tau_t2 = _janosi_and_step(tau_max, j_lat, dj, row[F_K_LATERAL])
+    return tau_l, tau_t, tau_l2, tau_t2
+
+
+@njit(cache=True, inline="always")
 def bekker_stresses(row, width_b, delta, delta_dot, j_long, j_lat, v_long, v_lat, z_max):
     """Bekker pressure with viscous term (Eq. 11) and Janosi shear (Eq. 12–17)."""
     if delta <= 0.0:

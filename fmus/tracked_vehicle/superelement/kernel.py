@@ -46,7 +46,7 @@ from ..ports import INPUT_NAMES, OUTPUT_NAMES, rut_profile_ports
 from ..rigid import apply_force, rotation_into
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
-from ..soil.laws import janosi_shear, point_stresses, pressure_slope
+from ..soil.laws import janosi_shear_step, point_stresses, pressure_slope
 from ..soil.link_force import FACING_MIN, MEMORY_WRITE_STEP
 from ..soil.memory_law import memory_point_stresses, memory_pressure_slope
 from ..soil.parameters import (
@@ -62,7 +62,6 @@ from ..soil.parameters import (
     F_N,
     F_TAN_PHI,
     F_TOE_STIFFNESS,
-    LAW_BEKKER,
     LAW_FIRM,
 )
 from ..terrain.kernel import ray_to_surface, soil_index_point
@@ -1330,9 +1329,9 @@ def _memory_stresses(row, b, depth, depth_rate, rut, depth_prev, j_l, j_lat, v_l
 
 
 @njit(cache=True, _nrt=False)
-def _janosi(row, p, j_l, j_lat):
-    """:func:`~..soil.laws.janosi_shear`."""
-    return janosi_shear(row, p, j_l, j_lat)
+def _janosi_step(row, p, j_l, j_lat, dj):
+    """:func:`~..soil.laws.janosi_shear_step`."""
+    return janosi_shear_step(row, p, j_l, j_lat, dj)
 
 
 @njit(cache=True, _nrt=False)
@@ -1789,9 +1788,14 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         # One finite difference for both directions: the shear laws are separable in them
         # (Janosi) or isotropic with a negligible cross term near pure slip (firm friction).
         dv = SLIP_FD_STEP
+        # Janosi's shear (every law but the firm one, whose pressure does not depend on j
+        # either) is taken after the pressure, at j and at the step, one exponential a
+        # direction (soil.laws.janosi_shear_step): the law is called with j = 0 for p alone
+        janosi = int(row[F_LAW]) != LAW_FIRM
+        j_l0, j_lat0 = (0.0, 0.0) if janosi else (j_l, j_lat)
         if remember:
             p, tau_l, tau_lat, depth_new, rut_new = _memory_stresses(
-                row, b, delta, delta_dot, rut, depth_prev, j_l, j_lat, v_long, v_lat)
+                row, b, delta, delta_dot, rut, depth_prev, j_l0, j_lat0, v_long, v_lat)
             if depth_new > depth_prev + MEMORY_WRITE_STEP:  # loaded deeper: a stripe across
                 hn = math.sqrt(tx * tx + ty * ty)  # the belt (the point moves over the soil)
                 write_footprint(field, hit[1], hit[2], tx / hn, ty / hn,
@@ -1800,22 +1804,22 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 tile[0] = NO_TILE  # the write may have created tiles
             if p <= 0.0:
                 continue  # parted: the shear state is held (the soil keeps its shear)
-            if int(row[F_LAW]) != LAW_FIRM:  # the pressure does not depend on j: only shear
-                tau_l2, tau_lat2 = _janosi(row, p, j_l + gain * dv, j_lat + gain * dv)
+            if janosi:
+                tau_l, tau_lat, tau_l2, tau_lat2 = _janosi_step(row, p, j_l, j_lat, gain * dv)
             else:
                 st = _memory_stresses(row, b, delta, delta_dot, rut, depth_prev,
-                                           j_l + gain * dv, j_lat + gain * dv, v_long + dv,
-                                           v_lat + dv)
+                                      j_l + gain * dv, j_lat + gain * dv, v_long + dv,
+                                      v_lat + dv)
                 tau_l2, tau_lat2 = st[1], st[2]
         else:
             p, tau_l, tau_lat, _ = _point_stresses(
-                row, b, delta, delta_dot, j_l, j_lat, v_long, v_lat)
+                row, b, delta, delta_dot, j_l0, j_lat0, v_long, v_lat)
             if p <= 0.0:
                 x[js] = 0.0
                 x[js + 1] = 0.0
                 continue
-            if int(row[F_LAW]) == LAW_BEKKER:  # as above: Bekker's p is that of j_l, j_lat
-                tau_l2, tau_lat2 = _janosi(row, p, j_l + gain * dv, j_lat + gain * dv)
+            if janosi:
+                tau_l, tau_lat, tau_l2, tau_lat2 = _janosi_step(row, p, j_l, j_lat, gain * dv)
             else:
                 st = _point_stresses(row, b, delta, delta_dot, j_l + gain * dv,
                                      j_lat + gain * dv, v_long + dv, v_lat + dv)
@@ -2333,7 +2337,7 @@ def _step(x, h, inputs, model, ground, relax, D, kin, loads, scratch):
 # below) instead of numba's Python-style check and raise at every division, which made the
 # step's code larger to compile and slower to run; the values are the same wherever no
 # division by zero occurs.
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", _nrt=False)
 def advance(x, n_steps, h, inputs, packed_floats, packed_ints, field_fields, memory, relax, D):
     """Run ``n_steps`` steps of :func:`tree_step` in one compiled call; returns the number of
     steps done before the state became non-finite (``n_steps`` when all went well).
