@@ -1382,7 +1382,7 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
     Solved on d over [rut, delta] to 2^-40 of the bracket. Where the balance is known to rise
     with d (no unloading rate, or one whose damping cannot outweigh the soil's and the
     string's stiffness: :func:`_string_rises`) its one root is found by :func:`_string_newton`
-    (about four powers a point); elsewhere (a fast unloading, whose damping can make the
+    (about three powers a point); elsewhere (a fast unloading, whose damping can make the
     balance fall and have more than one root) by :func:`_string_false_position`, the
     solver this one was before, which picks the same root as it did.
 
@@ -1398,21 +1398,31 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
     if hi <= lo or (k_string <= 0.0 and k_taut <= 0.0):
         return delta, delta_dot
     rate_slope = delta_dot / (delta - base)
-    g_lo = _string_balance(remember, row, b, lo, delta, delta_dot, base, rate_slope, rut,
-                           depth_prev, area, k_string, k_taut, facing)[0]
+    g_lo, s_lo = _string_balance(remember, row, b, lo, delta, delta_dot, base, rate_slope,
+                                 rut, depth_prev, area, k_string, k_taut, facing)
     if g_lo >= 0.0:  # the soil alone holds the string at its shallowest depth
         return lo, delta_dot * (lo - base) / (delta - base)
     # the first guess: the depth at which the soil's virgin curve (the firm law's line) alone
     # carries the undeflected string's force, a few per cent above the root where the soil
     # is the stiffer of the two
-    if int(row[F_LAW]) == LAW_FIRM:
+    firm = int(row[F_LAW]) == LAW_FIRM
+    if firm:
         guess = lo + -g_lo / (area * row[F_FIRM_STIFFNESS])
+        n_exp, damping = 1.0, row[F_FIRM_DAMPING]
     else:
         guess = lo + (-g_lo / (area * (row[F_K_C] / b + row[F_K_PHI]))) ** (1.0 / row[F_N])
+        n_exp, damping = row[F_N], row[F_DAMPING]
     if _string_rises(remember, row, delta, delta_dot, base, g_lo, guess, area, k_string,
                      facing):
+        # ... less the string's relief and the damping to first order: with the force F0 =
+        # -g_lo, the string's slope s_lo (the balance's at lo, where the soil presses not)
+        # and the damping's area C dδ̇/dd, area k d^n = F0 - (s_lo + area C dδ̇/dd) d gives
+        # d = guess / (1 + c), c = (s_lo + area C dδ̇/dd) guess / (n F0) (exact for a line):
+        # within a few 1e-3 of the root on a Bekker soil, two Newton steps from it
+        c = (s_lo + area * damping * rate_slope) * (guess - lo) / (n_exp * -g_lo)
+        start = lo + (guess - lo) / (1.0 + c) if c > -0.5 else guess
         d = _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut,
-                           depth_prev, area, k_string, k_taut, facing, lo, g_lo, guess)
+                           depth_prev, area, k_string, k_taut, facing, lo, g_lo, start)
     else:
         d = _string_false_position(remember, row, b, delta, delta_dot, base, rate_slope,
                                    rut, depth_prev, area, k_string, k_taut, facing, lo, g_lo)
