@@ -1784,6 +1784,7 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         gain = h / (1.0 + h * abs(v_t[s]) / X)
         j_l = (x[js] + h * v_long) * gain / h
         j_lat = (x[js + 1] + h * v_lat) * gain / h
+        p_string = 0.0  # > 0: the soil's pressure at a string's root, from the string
         if carrier[k, 0] != carrier[k, 1] and delta > (rut if remember else 0.0):
             # Belt between two carriers is on a string, in series with the soil: an end span
             # (from a hull circle) on a rise, and the run between two road wheels, whose
@@ -1792,9 +1793,15 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             # the wrap of an end wheel) have no string.
             lam = weight[k, 1]  # along the span, from its first carrier to its second
             reach = lam * (1.0 - lam) * chord  # a (L - a) / L
-            delta, delta_dot = string_depth(
-                remember, row, b, delta, delta_dot, rut, depth_prev, area,
-                tension[s] / reach, k_belt / (2.0 * reach * reach), facing)
+            k_string, k_taut = tension[s] / reach, k_belt / (2.0 * reach * reach)
+            depth, delta_dot = string_depth(remember, row, b, delta, delta_dot, rut,
+                                            depth_prev, area, k_string, k_taut, facing)
+            if not remember and 0.0 < depth < delta:
+                # at the root (to the solver's 2^-40 of the span's penetration) the soil
+                # carries the string's force: the pressure without the law's power again
+                y = (delta - depth) / facing
+                p_string = (k_string + k_taut * y * y) * y / area
+            delta = depth
         # One finite difference for both directions: the shear laws are separable in them
         # (Janosi) or isotropic with a negligible cross term near pure slip (firm friction).
         dv = SLIP_FD_STEP
@@ -1822,8 +1829,11 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                                       v_lat + dv)
                 tau_l2, tau_lat2 = st[1], st[2]
         else:
-            p, tau_l, tau_lat, _ = _point_stresses(
-                row, b, delta, delta_dot, j_l0, j_lat0, v_long, v_lat)
+            if janosi and p_string > 0.0:
+                p = p_string
+            else:
+                p, tau_l, tau_lat, _ = _point_stresses(
+                    row, b, delta, delta_dot, j_l0, j_lat0, v_long, v_lat)
             if p <= 0.0:
                 x[js] = 0.0
                 x[js + 1] = 0.0
