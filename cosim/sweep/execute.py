@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import functools
 import json
+import logging
 import math
 import os
 import shutil
@@ -225,10 +226,16 @@ def _local_cluster(n_workers: int) -> Any:
         "distributed.scheduler.allowed-failures": 0,
         "distributed.scheduler.worker-saturation": 1.0,
         "distributed.worker.daemon": False,
+        # a worker's bookkeeping threads took 3-4 % of its core from the run (statistical
+        # profiler every 10 ms, monitors every 20-500 ms; measured 0.4 % without them)
+        "distributed.worker.profile.enabled": False,
+        "distributed.admin.tick.interval": "1s",
+        "distributed.admin.system-monitor.interval": "2s",
+        "distributed.worker.memory.monitor-interval": "1s",
     }):
         return LocalCluster(
             n_workers=n_workers, threads_per_worker=1, processes=True,
-            dashboard_address=":0", silence_logs=40,
+            dashboard_address=":0", silence_logs=logging.CRITICAL,
             # one core per worker: no hidden BLAS/numba thread pools fighting over it
             env={"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
                  "NUMBA_NUM_THREADS": "1"},

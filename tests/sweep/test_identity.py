@@ -130,3 +130,23 @@ def test_run_count_is_capped_before_any_run_is_made(tmp_path):
     assert count_runs(spec) == 1_000_000
     with pytest.raises(ScenarioError, match="--max-runs 1000000"):
         expand(spec)
+
+
+def test_local_workers_keep_their_core_for_the_run(scheduler):
+    """The statistical profiler (a stack sample every 10 ms) and the fast monitors took
+    3-4 % of a worker's core from the run; the local cluster starts its workers without
+    them."""
+    from distributed import Client
+
+    def worker_settings() -> tuple:
+        import dask
+
+        get = dask.config.get
+        return (get("distributed.worker.profile.enabled"),
+                dask.utils.parse_timedelta(get("distributed.admin.tick.interval")),
+                dask.utils.parse_timedelta(get("distributed.worker.memory.monitor-interval")))
+
+    with Client(scheduler) as client:
+        (settings,) = client.run(worker_settings).values()
+    assert settings[0] is False
+    assert settings[1] >= 1.0 and settings[2] >= 1.0

@@ -32,6 +32,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.collections import EllipseCollection, LineCollection, PolyCollection
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch, Polygon
 
 from ..bodies import BodyArrays, BodyIndex
 from ..conventions import rotation_matrix
@@ -109,6 +110,12 @@ def _sprocket_outline(data: VehicleData, angle: float, n: int = 720) -> np.ndarr
     return u * r[:, None]
 
 
+def _shape(ax: plt.Axes, shape: Patch) -> None:
+    """Add a patch without growing the data limits: the views set their limits
+    themselves, and the limit update was a third of an animation frame's drawing."""
+    ax.add_artist(shape)
+
+
 def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
           terrain: object | None, proj: _Projector, side: int,
           pressure: np.ndarray | None, show_colorbar: bool,
@@ -180,8 +187,8 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
     sketch3 = np.column_stack([sketch[:, 0], np.full(len(sketch), sc[1]), sketch[:, 1]])
     hull = proj(bodies.r[ch] + sketch3 @ a_ch.T)
     roof = float(hull[:, 1].max())
-    ax.fill(hull[:, 0], hull[:, 1], color=HULL_COLOUR, alpha=0.55, lw=1.0, ec="#5d6b55",
-            zorder=0.5)
+    _shape(ax, Polygon(hull[:, :2], fc=HULL_COLOUR, alpha=0.55, lw=1.0, ec="#5d6b55",
+                       zorder=0.5))
     com = proj(bodies.r[ch])
     ax.plot(*com, marker="o", ms=7, mfc="white", mec="black", zorder=9)
     ax.plot(*com, marker="+", ms=7, color="black", zorder=9)
@@ -194,7 +201,7 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
     ax.plot(piv_v[:, 0], piv_v[:, 1], "o", ms=4, color="black", zorder=6)
     R = data.road_wheels.radius
     for k, wc in enumerate(wheels):
-        ax.add_patch(plt.Circle(wc, R, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0, alpha=0.85,
+        _shape(ax, plt.Circle(wc, R, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0, alpha=0.85,
                                 zorder=4))
         spoke = proj(bodies.r[index.wheels[side, k]] + rot[index.wheels[side, k]][:, 0] * R)
         ax.plot([wc[0], spoke[0]], [wc[1], spoke[1]], color="#1f2429", lw=1.2, zorder=4.5)
@@ -205,7 +212,7 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
         r_roll = data.support_rollers.radius
         for row in index.rollers[side]:
             rc = proj(bodies.r[row])
-            ax.add_patch(plt.Circle(rc, r_roll, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
+            _shape(ax, plt.Circle(rc, r_roll, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
                                     alpha=0.85, zorder=4))
             spoke = proj(bodies.r[row] + rot[row][:, 0] * r_roll)
             ax.plot([rc[0], spoke[0]], [rc[1], spoke[1]], color="#1f2429", lw=1.0, zorder=4.5)
@@ -216,13 +223,13 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
     x_ax = proj(bodies.r[index.sprockets[side]] + a_s[:, 0]) - spr
     angle = float(np.arctan2(x_ax[1], x_ax[0]))
     outline = _sprocket_outline(data, angle) + spr
-    ax.fill(outline[:, 0], outline[:, 1], fc="#9aa3ab", ec="#2b3036", lw=0.8, zorder=4)
-    ax.add_patch(plt.Circle(spr, data.sprocket.root_radius, fill=False, ls="--", lw=0.6,
+    _shape(ax, Polygon(outline, fc="#9aa3ab", ec="#2b3036", lw=0.8, zorder=4))
+    _shape(ax, plt.Circle(spr, data.sprocket.root_radius, fill=False, ls="--", lw=0.6,
                             ec="#2b3036", zorder=4.2))
     ax.plot(*spr, "o", ms=3, color="black", zorder=6)
 
     # idler with a spoke and its tensioner line
-    ax.add_patch(plt.Circle(idl, data.idler.radius, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
+    _shape(ax, plt.Circle(idl, data.idler.radius, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
                             alpha=0.85, zorder=4))
     a_i = rot[index.idlers[side]]
     spoke = proj(bodies.r[index.idlers[side]] + a_i[:, 0] * data.idler.radius)
@@ -395,10 +402,17 @@ def animate(data: VehicleData, index: BodyIndex, snapshots: Sequence[BodyArrays]
     s0 = proj(snaps[0].r[rows])[:, 0]
     c0 = float(proj(snaps[0].r[index.chassis])[0])
     before, after = c0 - float(s0.min()) + 1.0, float(s0.max()) - c0 + 1.0
+    # one figure for all frames with fixed margins (room for the title, tick labels and axis
+    # labels): a layout solve per frame was half of a frame's time
+    height_in = 0.42 * width_in
+    fig, ax = plt.subplots(figsize=(width_in, height_in), dpi=dpi)
+    fig.subplots_adjust(left=0.65 / width_in, right=1.0 - 0.15 / width_in,
+                        bottom=0.55 / height_in, top=1.0 - 0.3 / height_in)
     frames = []
     for k, b in enumerate(snaps):
-        fig, ax = plt.subplots(figsize=(width_in, 0.42 * width_in), dpi=dpi,
-                               layout="constrained")
+        # the frame's artists go, the axes and their ticks stay (made once, not per frame)
+        for artist in [*ax.lines, *ax.patches, *ax.collections, *ax.texts, *ax.artists]:
+            artist.remove()
         c = float(proj(b.r[index.chassis])[0])
         _draw(ax, data, index, b, terrain, proj, side, None, show_colorbar=False,
               window=(c - before, c + after))
@@ -406,7 +420,7 @@ def animate(data: VehicleData, index: BodyIndex, snapshots: Sequence[BodyArrays]
             ax.set_title(labels[k], fontsize=10)
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
-        plt.close(fig)
+    plt.close(fig)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
     # pillow GIF writer: duration per frame in milliseconds
