@@ -1432,8 +1432,9 @@ def _string_balance(remember, row, b, d, delta, delta_dot, base, rut, depth_prev
     return area * p - (k_string + k_taut * y * y) * y
 
 
-# compiled on its own (see "stages" above), with the step's error model (see advance)
-@njit(cache=True, error_model="numpy")
+# compiled on its own (see "stages" above), with the step's error model (see advance), and
+# without reference counting (it allocates nothing; see the soil-law wrappers above)
+@njit(cache=True, error_model="numpy", _nrt=False)
 def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     """Pressure, shear and compaction of every ground point on the belt's lower run.
 
@@ -2106,10 +2107,16 @@ def integrate(x, h, relax, kin, loads, scratch):
     n_dof = n + 8
     xthd, xpsi, xpsid, xacc, xwdot = x_thd(n), x_psi(n), x_psid(n), x_acc(n), x_wdot(n)
     u = scratch.u
-    u[0:3] = x[X_V:X_V + 3]
-    u[3:6] = kin.wc
-    u[6:6 + n] = x[xthd:xthd + n]
-    u[6 + n:8 + n] = x[xpsid:xpsid + 2]
+    wc = kin.wc
+    # element loops, not slice copies (a slice copy may take a temporary: an allocation, which
+    # the step compiled without reference counting cannot make)
+    for k in range(3):
+        u[k] = x[X_V + k]
+        u[3 + k] = wc[k]
+    for a in range(n):
+        u[6 + a] = x[xthd + a]
+    for k in range(2):
+        u[6 + n + k] = x[xpsid + k]
     if relax > 0.0:
         for k in range(n_dof):
             dk = relax * M[k, k]
@@ -2119,10 +2126,13 @@ def integrate(x, h, relax, kin, loads, scratch):
     udot = _solve_spd(M, f)
     for k in range(n_dof):  # loops, not array expressions: no temporaries
         u[k] += h * udot[k]
-    x[X_V:X_V + 3] = u[0:3]
-    x[X_W:X_W + 3] = u[3:6]
-    x[xthd:xthd + n] = u[6:6 + n]
-    x[xpsid:xpsid + 2] = u[6 + n:8 + n]
+    for k in range(3):
+        x[X_V + k] = u[k]
+        x[X_W + k] = u[3 + k]
+    for a in range(n):
+        x[xthd + a] = u[6 + a]
+    for k in range(2):
+        x[xpsid + k] = u[6 + n + k]
     rc = kin.rc
     for k in range(3):
         x[X_R + k] = rc[k] + h * u[k]
@@ -2141,8 +2151,9 @@ def integrate(x, h, relax, kin, loads, scratch):
         x[X_TH + a] += h * u[6 + a]
     for k in range(2):
         x[xpsi + k] += h * u[6 + n + k]
-    x[xacc:xacc + 3] = udot[0:3]
-    x[xwdot:xwdot + 3] = udot[3:6]
+    for k in range(3):
+        x[xacc + k] = udot[k]
+        x[xwdot + k] = udot[3 + k]
 
 
 @njit(cache=True)
@@ -2189,6 +2200,15 @@ def step_into(x, h, inputs, model, ground, relax, D, kin, loads, scratch):
     integrate(x, h, relax, kin, loads, scratch)
 
 
+# A call, not inlined into advance: compiled without reference counting (the step allocates
+# nothing), the stages' reads of the NamedTuples' arrays take no reference counts (an atomic
+# operation each, some hundred a step).
+@njit(cache=True, error_model="numpy", _nrt=False)
+def _step(x, h, inputs, model, ground, relax, D, kin, loads, scratch):
+    """:func:`step_into`, compiled on its own without reference counting."""
+    step_into(x, h, inputs, model, ground, relax, D, kin, loads, scratch)
+
+
 # error_model="numpy": a division by zero gives inf or nan (caught as a non-finite state
 # below) instead of numba's Python-style check and raise at every division, which made the
 # step's code larger to compile and slower to run; the values are the same wherever no
@@ -2208,7 +2228,7 @@ def advance(x, n_steps, h, inputs, packed_floats, packed_ints, field_fields, mem
     model, ground, kin, loads, scratch = unpack_kernel(packed_floats, packed_ints,
                                                        field_fields, memory)
     for i in range(n_steps):
-        step_into(x, h, inputs, model, ground, relax, D, kin, loads, scratch)
+        _step(x, h, inputs, model, ground, relax, D, kin, loads, scratch)
         for k in range(x.shape[0]):
             if not math.isfinite(x[k]):
                 return i
