@@ -13,6 +13,12 @@ and without, alternating, comparing the steady stepping time (after the first ma
 the pictures are drawn after the run and not counted):
 
     .venv/bin/python benchmarks/bench_pose_recording.py chain [sim_seconds] [repeats]
+
+``pictures RUN_DIR`` times what a run pays after it for the files made from its poses:
+``side_view.gif`` and ``replay.html`` written again from the run's ``poses.npz`` (process CPU
+time, best of the repeats):
+
+    .venv/bin/python benchmarks/bench_pose_recording.py pictures RUN_DIR [repeats]
 """
 
 from __future__ import annotations
@@ -73,7 +79,25 @@ def chain(sim: float, repeats: int) -> None:
                   f"+{100 * (min(on) / min(off) - 1):.2f} %")
 
 
+def pictures(run_dir: Path, repeats: int) -> None:
+    """CPU time of the side-view GIF and of the 3-D replay from a run's poses [s]."""
+    from cosim.replay import write_animation, write_replay
+
+    poses = run_dir / "poses.npz"
+    with tempfile.TemporaryDirectory(prefix="bench_pictures_") as tmp:
+        for name, write in (("side_view.gif", write_animation), ("replay.html", write_replay)):
+            times = []
+            for _ in range(repeats):
+                t0 = time.process_time()
+                written = write(poses, Path(tmp) / name)
+                times.append(time.process_time() - t0)
+            print(f"{name}: {min(times):.2f} s CPU (best of {repeats}; {written.note})")
+
+
 def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "pictures":
+        pictures(Path(sys.argv[2]), int(sys.argv[3]) if len(sys.argv) > 3 else 2)
+        return
     if len(sys.argv) > 1 and sys.argv[1] == "chain":
         chain(float(sys.argv[2]) if len(sys.argv) > 2 else 2.0,
               int(sys.argv[3]) if len(sys.argv) > 3 else 3)
