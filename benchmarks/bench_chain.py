@@ -16,9 +16,11 @@ master, Gauss–Seidel at the scenario's 1 ms macro step, results written to a C
 The chain and the model are timed in process CPU time (fairer than the wall clock on a
 shared machine); the split is in wall time, so read it as shares.
 
-``--compare`` runs the chain with the FMU fast paths on and off (``FAST_ACCESS`` of
-:mod:`fmus.fmi_support.guard` and of :mod:`cosim.components.fmu`), interleaved, ``--repeat``
-times each, and prints both side by side with their ratio.
+``--compare`` runs the chain in three cases, interleaved, ``--repeat`` times each, and prints
+them side by side with their ratios: ``fast`` (everything on), ``library`` (the FMU through its
+shared library, ``IN_PROCESS`` of :mod:`cosim.components.fmu` off, the other fast paths on) and
+``standard`` (also ``FAST_ACCESS`` of :mod:`fmus.fmi_support.guard` and of
+:mod:`cosim.components.fmu` off).
 
     .venv/bin/python benchmarks/bench_chain.py [--seconds 2] [--repeat 3] [--compare]
 
@@ -126,13 +128,18 @@ class _ModelClock:
             cls._step = original
 
 
-def _set_fast(on: bool) -> None:
+def _set_fast(on: bool, in_process: bool | None = None) -> None:
     from cosim.components import fmu
 
     fmu.FAST_ACCESS = on
+    fmu.IN_PROCESS = on if in_process is None else in_process
     for name, module in list(sys.modules.items()):  # every copy of the slave core loaded
         if name.endswith("fmi_support.guard"):
             module.FAST_ACCESS = on  # type: ignore[attr-defined]
+
+
+#: What each case of ``--compare`` switches on: (fast access, in-process FMU path).
+CASES = {"fast": (True, True), "library": (True, False), "standard": (False, False)}
 
 
 def main() -> None:
@@ -142,13 +149,13 @@ def main() -> None:
     parser.add_argument("--compare", action="store_true",
                         help="fast FMU paths on and off, interleaved")
     args = parser.parse_args()
-    cases = ("fast", "standard") if args.compare else ("fast",)
+    cases = tuple(CASES) if args.compare else ("fast",)
     first = run_chain(args.seconds)  # warm-up
     dt = first["scenario"].master.macro_step
     runs: dict[str, list[dict]] = {c: [] for c in cases}
     for _ in range(args.repeat):
         for case in cases:
-            _set_fast(case == "fast")
+            _set_fast(*CASES[case])
             runs[case].append(run_chain(args.seconds))
     _set_fast(True)
     m = statistics.median(r["model"] for case in cases for r in runs[case])
@@ -171,8 +178,9 @@ def main() -> None:
         print(f"      wall split (us/step): {parts}, master and results file "
               f"{master_own * 1e6:.1f} (wall {r['wall_per_step'] * 1e6:.1f})")
     if args.compare:
-        print(f"  standard / fast per step: {per['standard'] / per['fast']:.2f}; overhead "
-              f"standard / fast: {(per['standard'] - m) / (per['fast'] - m):.2f}")
+        for other in ("library", "standard"):
+            print(f"  {other} / fast per step: {per[other] / per['fast']:.2f}; overhead "
+                  f"{other} / fast: {(per[other] - m) / (per['fast'] - m):.2f}")
 
 
 if __name__ == "__main__":

@@ -74,6 +74,7 @@ from .base import (
     StepDiscarded,
 )
 from .fmi_logging import callbacks_for
+from .fmu_inprocess import InProcessFmu, in_process_class, is_ours
 
 _log = logging.getLogger("cosim.fmu")
 
@@ -88,6 +89,12 @@ _KEEP_MESSAGES = 200
 #: fmpy call wrapper, no index gather/scatter); off: the general per-type path. Both make the
 #: same FMI calls with the same values (issue 14: the per-macro-step cost of the chain).
 FAST_ACCESS = True
+
+#: Run an FMI 2.0 FMU this project built in process: its slave's Python methods called
+#: directly instead of through fmpy, the native shim and pythonfmu's C++ layer (the same
+#: calls, values and statuses; :mod:`.fmu_inprocess`). Off, or for any other FMU: the shared
+#: library (issue 14: the per-macro-step cost of the chain).
+IN_PROCESS = True
 
 
 class FmuLoadError(CosimError):
@@ -174,6 +181,9 @@ class FmuComponent(Component):
         super().__init__(name or md.coSimulation.modelIdentifier)
         self.model_description = md
         self._check_python_module()
+        self._ours = self._python_module is not None and is_ours(self.path)
+        #: Whether the last initialise took the in-process path.
+        self.in_process = False
         self._variables = {v.name: v for v in md.modelVariables}
         self._set_ports(self._read_ports(md, feedthrough or {}))
 
@@ -383,6 +393,10 @@ class FmuComponent(Component):
         self._time = float(t0)
         self._unzip_dir = tempfile.mkdtemp(prefix=f"cosim_{self.name}_")
         extract(str(self.path), self._unzip_dir)
+        if IN_PROCESS and self._ours:
+            self._initialise_in_process(t0)
+            return
+        self.in_process = False
         try:
             fmu = FMU2Slave(
                 guid=md.guid,
@@ -403,6 +417,39 @@ class FmuComponent(Component):
             ) from exc
         self._fmu = fmu
         self._balance_pythonfmu_reference()
+        self._start_instance(fmu, t0)
+
+    def _initialise_in_process(self, t0: float) -> None:
+        """The in-process path (:mod:`.fmu_inprocess`); the standard one if the slave class is
+        not one of ours after all."""
+        md = self.model_description
+        assert self._unzip_dir is not None and self._python_module is not None
+        resources = Path(self._unzip_dir) / "resources"
+        try:
+            cls = in_process_class(resources, self._python_module,
+                                   md.coSimulation.modelIdentifier)
+        except Exception as exc:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            raise FmuLoadError(self.path, f"cannot import its Python module in process: "
+                               f"{type(exc).__name__}: {exc}") from exc
+        if cls is None:  # not a guarded slave: the shared library
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            self._unzip_dir, self._ours = None, False
+            self.initialise(t0)
+            return
+        try:
+            fmu = InProcessFmu(cls, self.name, resources, self._receive)
+        except FMICallException as exc:
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+            raise FmuLoadError(
+                self.path, f"fmi2Instantiate failed: {self._flush_messages() or exc}"
+            ) from exc
+        self.in_process = True
+        self._fmu = fmu  # type: ignore[assignment]
+        self._start_instance(fmu, t0)
+
+    def _start_instance(self, fmu: Any, t0: float) -> None:
+        """Bind the value buffers, set up, set the parameters and initialise."""
         self._in_vr.bind(fmu)
         self._out_vr.bind(fmu)
         try:
@@ -598,9 +645,21 @@ class _VrBuffers:
             self._orders = (fmi2Integer * size)(*([1] * size))
             self._derivatives = (fmi2Real * size)()
         self._fmu: FMU2Slave | None = None
+        self._direct: tuple[Any, Any, int, Any, np.ndarray] | None = None
+        self._py: tuple[Any, list[int]] | None = None
+        self._py_groups: list[tuple[str, np.ndarray, list[int], Any]] = []
 
     def bind(self, fmu: FMU2Slave) -> None:
         self._fmu = fmu
+        self._direct = None
+        self._py: tuple[Any, list[int]] | None = None
+        if getattr(fmu, "in_process", False):  # one of ours, in process: Python lists
+            self._py_groups = [(kind, idx, [int(v) for v in vrs], view)
+                               for kind, idx, vrs, _, view in self.groups]
+            if (len(self.groups) == 1 and self.groups[0][0] == "Real"
+                    and np.array_equal(self.groups[0][1], np.arange(self.n))):
+                self._py = (fmu, self._py_groups[0][2])
+            return
         self._get = {"Real": fmu.fmi2GetReal, "Integer": fmu.fmi2GetInteger,
                      "Enumeration": fmu.fmi2GetInteger, "Boolean": fmu.fmi2GetBoolean,
                      "String": fmu.fmi2GetString}
@@ -609,7 +668,6 @@ class _VrBuffers:
                      "String": fmu.fmi2SetString}
 
         # all Real, in port order, no call logger: one raw ctypes call per direction
-        self._direct: tuple[Any, Any, int, Any, np.ndarray] | None = None
         if (len(self.groups) == 1 and self.groups[0][0] == "Real"
                 and np.array_equal(self.groups[0][1], np.arange(self.n))
                 and getattr(fmu, "fmiCallLogger", None) is None):
@@ -619,6 +677,11 @@ class _VrBuffers:
             self._direct_values = vals
 
     def read(self) -> np.ndarray:
+        py = self._py
+        if py is not None:
+            return np.array(py[0].get_real_list(py[1]), dtype=float)
+        if getattr(self._fmu, "in_process", False):
+            return self._read_in_process()
         direct = self._direct
         if FAST_ACCESS and direct is not None:
             status = direct[0](self._fmu.component, direct[3], direct[2],  # type: ignore[union-attr]
@@ -636,7 +699,38 @@ class _VrBuffers:
                 out[idx] = view
         return out
 
+    def _read_in_process(self) -> np.ndarray:
+        out = np.empty(self.n)
+        fmu = self._fmu
+        for kind, idx, vrs, view in self._py_groups:
+            got = fmu.get_list("Integer" if kind == "Enumeration" else kind, vrs)  # type: ignore[union-attr]
+            if view is None:
+                out[idx] = [STRINGS.code(v or "") for v in got]
+            else:  # as through the C buffer: the FMI type's value, as a float
+                out[idx] = np.array(got, dtype=view.dtype)
+        return out
+
+    def _write_in_process(self, values: np.ndarray) -> None:
+        fmu = self._fmu
+        for kind, idx, vrs, view in self._py_groups:
+            if view is None:
+                items: list[Any] = [STRINGS.text(code) for code in values[idx]]
+            elif kind == "Real":
+                items = values[idx].tolist()
+            elif kind == "Boolean":
+                items = [bool(v) for v in np.rint(values[idx]).astype(view.dtype).tolist()]
+            else:
+                items = np.rint(values[idx]).astype(view.dtype).tolist()
+            fmu.set_list("Integer" if kind == "Enumeration" else kind, vrs, items)  # type: ignore[union-attr]
+
     def write(self, values: np.ndarray) -> None:
+        py = self._py
+        if py is not None:
+            py[0].set_real_list(py[1], values.tolist())
+            return
+        if getattr(self._fmu, "in_process", False):
+            self._write_in_process(values)
+            return
         comp = self._fmu.component  # type: ignore[union-attr]
         direct = self._direct
         if FAST_ACCESS and direct is not None:

@@ -1,0 +1,118 @@
+"""The in-process path for FMUs this project built gives the standard FMU path's results.
+
+:data:`cosim.components.fmu.IN_PROCESS` on: the vehicle FMU's slave is called directly in the
+host's interpreter (:mod:`cosim.components.fmu_inprocess`); off: through fmpy, the native shim
+and pythonfmu's shared library. The same scenario is run both ways through ``cosim.run.run``
+and the results files are compared byte for byte; a failing call gives the same error, and an
+FMU not built here keeps the shared library.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cosim import run as run_module
+from cosim.components import fmu as fmu_module
+from cosim.components.fmu import FmuComponent
+from cosim.errors import StepError
+from cosim.scenario import load_scenario
+
+from .conftest_paths import SCENARIOS
+
+_NO_PLOTS = ["plots.enabled=false", "plots.replay=false", "plots.animation=false",
+             "plots.fft.enabled=false"]
+
+
+def _run(scenario_file: str, out: Path, in_process: bool, stop: float) -> FmuComponent:
+    made: list[FmuComponent] = []
+
+    def vehicle(scenario, out_dir):
+        component = run_module.vehicle_from_fmu(scenario, out_dir)
+        made.append(component)
+        return component
+
+    scenario = load_scenario(SCENARIOS / scenario_file,
+                             overrides=[f"master.stop_time={stop}", *_NO_PLOTS])
+    fmu_module.IN_PROCESS = in_process
+    try:
+        summary = run_module.run(scenario, out, progress=False, vehicle_factory=vehicle)
+    finally:
+        fmu_module.IN_PROCESS = True
+    assert summary.completed
+    return made[0]
+
+
+@pytest.mark.parametrize(("scenario_file", "stop"), [("ditch_superelement.toml", 0.3),
+                                                      ("ditch_detailed.toml", 0.02)])
+def test_in_process_results_file_equals_the_standard_path(tmp_path, scenario_file, stop):
+    fast = _run(scenario_file, tmp_path / "in_process", True, stop)
+    standard = _run(scenario_file, tmp_path / "standard", False, stop)
+    assert fast.in_process and not standard.in_process
+    a = (tmp_path / "in_process" / "results.csv").read_bytes()
+    b = (tmp_path / "standard" / "results.csv").read_bytes()
+    assert a.count(b"\n") == round(stop / 1e-3) + 2  # header + t0 + every macro step
+    data = np.loadtxt(tmp_path / "standard" / "results.csv", delimiter=",", skiprows=1)
+    assert np.ptp(data, axis=0).max() > 0.1  # the vehicle moved: the values change
+    assert a == b
+    for name in ("results.units.json",):
+        assert (tmp_path / "in_process" / name).read_bytes() == (
+            tmp_path / "standard" / name).read_bytes()
+
+
+@pytest.fixture(scope="module")
+def powertrain_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    from cosim.export.powertrain_fmu import build_powertrain_fmu
+
+    return build_powertrain_fmu("m113", tmp_path_factory.mktemp("pt"))
+
+
+def _failing_step(path: Path, in_process: bool) -> tuple[str, list]:
+    from cosim.sprocket import vehicle_sprocket_radius
+
+    fmu_module.IN_PROCESS = in_process
+    component = FmuComponent(path, name="powertrain",
+                             parameters={"sprocket_radius": vehicle_sprocket_radius("")})
+    try:
+        component.initialise(0.0)
+        assert component.in_process is in_process
+        u = np.array([float(p.start or 0.0) for p in component.inputs])
+        component.set_inputs(u)
+        component.do_step(0.0, 0.01)
+        y = component.get_outputs()
+        assert np.all(np.isfinite(y))
+        u[0] = math.inf  # refused by the slave's input check: an error logged, fmi2Error
+        with pytest.raises(StepError) as info:
+            component.set_inputs(u)
+        return str(info.value), [m for m in component.messages if m[0] != "ok"]
+    finally:
+        component.terminate()
+        fmu_module.IN_PROCESS = True
+
+
+def test_in_process_errors_equal_the_standard_path(powertrain_fmu) -> None:
+    fast = _failing_step(powertrain_fmu, True)
+    standard = _failing_step(powertrain_fmu, False)
+    assert "inputs must be finite" in fast[0]
+    assert fast == standard
+
+
+def test_fmus_not_built_here_keep_the_shared_library(c_fmus, tmp_path) -> None:
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "master" / "fmus"))
+    try:
+        from build import build_test_fmu  # a plain pythonfmu FMU: no build stamp of ours
+    finally:
+        sys.path.pop(0)
+    for path in (next(iter(c_fmus.values())), build_test_fmu("dahlquist", tmp_path)):
+        component = FmuComponent(path)
+        try:
+            component.initialise(0.0)
+            assert not component.in_process, path
+            component.do_step(0.0, 0.01)
+        finally:
+            component.terminate()
