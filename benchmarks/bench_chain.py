@@ -16,11 +16,13 @@ master, Gauss–Seidel at the scenario's 1 ms macro step, results written to a C
 The chain and the model are timed in process CPU time (fairer than the wall clock on a
 shared machine); the split is in wall time, so read it as shares.
 
-``--compare`` runs the chain in three cases, interleaved, ``--repeat`` times each, and prints
-them side by side with their ratios: ``fast`` (everything on), ``library`` (the FMU through its
-shared library, ``IN_PROCESS`` of :mod:`cosim.components.fmu` off, the other fast paths on) and
-``standard`` (also ``FAST_ACCESS`` of :mod:`fmus.fmi_support.guard` and of
-:mod:`cosim.components.fmu` off).
+``--compare`` runs the chain in four cases, interleaved, ``--repeat`` times each, and prints
+them side by side with their ratios: ``fast`` (everything on), ``csv here`` (the results rows
+formatted in this process, ``BACKGROUND`` of :mod:`cosim.master.observers` off), ``library``
+(also the FMU through its shared library, ``IN_PROCESS`` of :mod:`cosim.components.fmu` off)
+and ``standard`` (also ``FAST_ACCESS`` of :mod:`fmus.fmi_support.guard` and of
+:mod:`cosim.components.fmu` off). The results helper process's CPU time is printed apart: it
+runs beside the chain, on another core when there is one.
 
     .venv/bin/python benchmarks/bench_chain.py [--seconds 2] [--repeat 3] [--compare]
 
@@ -30,6 +32,7 @@ Warm caches assumed (run ``cosim run scenarios/ditch_superelement.toml`` once fi
 from __future__ import annotations
 
 import argparse
+import resource
 import statistics
 import sys
 import tempfile
@@ -85,16 +88,19 @@ def run_chain(seconds: float) -> dict:
         cpu = _CpuClock()
         master.observers.append(cpu)
         model = _ModelClock()
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
         try:
             result = master.run(seconds)
         finally:
             model.close()
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        helper = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
         if not result.ok:
             raise SystemExit(f"chain run failed: {result.error}")
         n = result.macro_steps
         loop = result.wall_time - result.init_time
         return {"steps": n, "per_step": (cpu.last - cpu.first) / n, "wall_per_step": loop / n,
-                "model": model.cpu / n,
+                "model": model.cpu / n, "helper": helper / n,
                 "components": {k: v / n for k, v in result.component_time.items()},
                 "scenario": scenario}
 
@@ -128,18 +134,22 @@ class _ModelClock:
             cls._step = original
 
 
-def _set_fast(on: bool, in_process: bool | None = None) -> None:
+def _set_fast(on: bool, in_process: bool | None = None, background: bool | None = None) -> None:
     from cosim.components import fmu
+    from cosim.master import observers
 
     fmu.FAST_ACCESS = on
     fmu.IN_PROCESS = on if in_process is None else in_process
+    observers.BACKGROUND = on if background is None else background
     for name, module in list(sys.modules.items()):  # every copy of the slave core loaded
         if name.endswith("fmi_support.guard"):
             module.FAST_ACCESS = on  # type: ignore[attr-defined]
 
 
-#: What each case of ``--compare`` switches on: (fast access, in-process FMU path).
-CASES = {"fast": (True, True), "library": (True, False), "standard": (False, False)}
+#: What each case of ``--compare`` switches on: (fast access, in-process FMU path, results
+#: rows formatted by the helper process).
+CASES = {"fast": (True, True, True), "csv here": (True, True, False),
+         "library": (True, False, False), "standard": (False, False, False)}
 
 
 def main() -> None:
@@ -176,9 +186,10 @@ def main() -> None:
         master_own = r["wall_per_step"] - sum(comp.values())
         parts = ", ".join(f"{k} {v * 1e6:.1f}" for k, v in comp.items())
         print(f"      wall split (us/step): {parts}, master and results file "
-              f"{master_own * 1e6:.1f} (wall {r['wall_per_step'] * 1e6:.1f})")
+              f"{master_own * 1e6:.1f} (wall {r['wall_per_step'] * 1e6:.1f}); results "
+              f"helper process CPU {r['helper'] * 1e6:.1f}")
     if args.compare:
-        for other in ("library", "standard"):
+        for other in ("csv here", "library", "standard"):
             print(f"  {other} / fast per step: {per[other] / per['fast']:.2f}; overhead "
                   f"{other} / fast: {(per[other] - m) / (per['fast'] - m):.2f}")
 

@@ -17,7 +17,11 @@ Enumeration outputs are numbers in ``results.csv``. A run that is interrupted or
 every row computed up to that point (``finish`` writes the rest); one killed outright leaves a
 readable file of whole rows up to at most :data:`FLUSH_INTERVAL` before it died (the kernel
 keeps what was written even if the process dies). Rows are buffered because a write and a
-flush per 1 ms macro step cost tens of µs (issue 14, ``benchmarks/bench_ditch.py``).
+flush per 1 ms macro step cost tens of µs (issue 14, ``benchmarks/bench_ditch.py``). After
+the first :data:`BACKGROUND_AFTER` rows of a run, a helper process formats the numeric rows
+(:data:`BACKGROUND`): this process hands it each row's doubles, the helper appends exactly the
+text this process would have written and flushes at least as often; ``finish`` waits for it.
+A host killed outright closes the pipe, and the helper writes every whole row it got.
 
 Every observer lives here: :class:`CsvWriter`, :class:`MemoryRecorder`, :class:`LastValues`
 (final state and step timing for the run summary) and :class:`ProgressBar` (the terminal).
@@ -87,6 +91,86 @@ class _Selection:
 FLUSH_INTERVAL = 0.2
 """Longest wall time a recorded row waits in memory before it is written and flushed [s]."""
 
+BACKGROUND = True
+"""Format the numeric rows of a long run in a helper process (issue 14). The text of a row
+(``repr`` of ~100 doubles, the shortest text that reads back to the same double) costs
+50-75 µs, as much as the rest of the master; the helper gets the rows as raw doubles and
+writes exactly the text this process would. Off: every row formatted here."""
+
+BACKGROUND_AFTER = 500
+"""Rows formatted in this process before the helper starts (a short run, a test, pays no
+process start)."""
+
+_BLOCK_BYTES = 32768
+"""Rows buffered as doubles before they go to the helper (or at the flush interval): about
+this many bytes, half a default pipe buffer, so that handing them over does not wait for the
+helper."""
+
+# The helper: standard library only (started with -I -S: no site, no environment). It reads
+# whole rows of n native doubles from stdin and appends each as the CSV line
+# ",".join(map(repr, row)), flushing after every chunk; at end of input (the host finished,
+# or died: the pipe closes) it writes what it has. It ignores SIGINT (a Ctrl-C is the host's
+# to handle; the host closes the pipe when it stops).
+_HELPER = """
+import signal, sys
+from array import array
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+path, n = sys.argv[1], int(sys.argv[2])
+size, pending = 8 * n, b""
+read = sys.stdin.buffer.read1
+with open(path, "a", newline="", encoding="utf-8") as out:
+    while True:
+        chunk = read(1 << 20)
+        if not chunk:
+            break
+        pending += chunk
+        whole = len(pending) - len(pending) % size
+        if whole:
+            v = array("d", pending[:whole]).tolist()
+            pending = pending[whole:]
+            out.write("".join([",".join(map(repr, v[i:i + n])) + "\\n"
+                               for i in range(0, len(v), n)]))
+            out.flush()
+sys.exit(3 if pending else 0)
+"""
+
+
+class _RowHelper:
+    """The helper process that formats rows: raw doubles in, CSV lines appended to ``path``."""
+
+    def __init__(self, path: Path, width: int) -> None:
+        import subprocess
+        import sys
+
+        self.proc = subprocess.Popen(
+            [sys.executable, "-I", "-S", "-c", _HELPER, str(path), str(width)],
+            stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+            start_new_session=True)
+        assert self.proc.stdin is not None
+        self.stdin = self.proc.stdin
+        try:  # Linux: a 1 MiB pipe, so that a busy helper seldom makes the host wait
+            import fcntl
+
+            fcntl.fcntl(self.stdin.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
+        except (ImportError, OSError):
+            pass
+
+    def send(self, rows: np.ndarray) -> None:
+        """Hand whole rows over (blocks only while the pipe is full)."""
+        try:
+            self.stdin.write(rows.tobytes())
+            self.stdin.flush()
+        except (BrokenPipeError, OSError):
+            self.close()  # raises with the helper's own message
+
+    def close(self) -> None:
+        """End of rows: wait until the helper has written them all."""
+        _, err = self.proc.communicate()  # closes stdin: the helper's end of input
+        if self.proc.returncode != 0:
+            text = err.decode(errors="replace").strip().splitlines()
+            raise CosimError(f"the results file's writer process failed (exit code "
+                             f"{self.proc.returncode}): {text[-1] if text else 'no message'}")
+
 
 class CsvWriter:
     """Stream results to a CSV file, whole rows flushed at least every :data:`FLUSH_INTERVAL`.
@@ -123,6 +207,12 @@ class CsvWriter:
         self._text_rows: list[list[str]] = []
         self._flushed = 0.0
         self._numeric = self._text = np.zeros(0, dtype=np.intp)
+        self._all_numeric = True
+        self._helper: _RowHelper | None = None
+        self._block = np.zeros((0, 0))
+        self._in_block = 0
+        self._formatted = 0  # rows formatted in this process
+        self._helper_failed = False
 
     def start(self, labels: Sequence[str], units: Sequence[str], t0: float) -> None:
         """Create the file (and folder), write the header and the units side file."""
@@ -140,6 +230,11 @@ class CsvWriter:
         self._file.write(",".join(["time", *cols]) + "\n")
         self._file.flush()
         self._rows, self._text_rows, self._flushed = [], [], time.perf_counter()
+        self._all_numeric = self._text.size == 0 and self._select.index is None
+        self._helper, self._in_block, self._formatted = None, 0, 0
+        self._helper_failed = False
+        width = 1 + self._numeric.size
+        self._block = np.empty((max(1, _BLOCK_BYTES // (8 * width)), width))
         self.strings_path.unlink(missing_ok=True)
         if self._text.size:
             self._text_file = self.strings_path.open("w", newline="", encoding="utf-8")
@@ -151,26 +246,51 @@ class CsvWriter:
         assert self._file is not None
         # repr gives the shortest text that reads back to the same double.
         picked = self._select.pick(values)
-        row = [repr(t), *map(repr, picked[self._numeric].tolist())]
-        self._rows.append(",".join(row) + "\n")
+        if self._helper is not None:  # the helper formats: keep the doubles
+            row = self._block[self._in_block]
+            row[0] = t
+            row[1:] = picked if self._all_numeric else picked[self._numeric]
+            self._in_block += 1
+        else:
+            row_text = [repr(t), *map(repr, picked[self._numeric].tolist())]
+            self._rows.append(",".join(row_text) + "\n")
+            self._formatted += 1
         if self._text_writer is not None:
             from ..components.base import STRINGS
 
             self._text_rows.append([repr(t), *(STRINGS.text(c) for c in picked[self._text])])
-        if time.perf_counter() - self._flushed >= FLUSH_INTERVAL:
+        if (self._in_block == self._block.shape[0]
+                or time.perf_counter() - self._flushed >= FLUSH_INTERVAL
+                or (self._helper is None and BACKGROUND and self._formatted >= BACKGROUND_AFTER
+                    and self._helper_failed is False)):
             self._flush()
 
-    def _flush(self) -> None:
+    def _flush(self, start_helper: bool = True) -> None:
         """Write the buffered rows (whole rows only) and flush the files."""
         assert self._file is not None
-        self._file.write("".join(self._rows))
-        self._file.flush()
-        self._rows.clear()
+        if self._helper is not None:
+            if self._in_block:
+                self._helper.send(self._block[: self._in_block])
+                self._in_block = 0
+        else:
+            self._file.write("".join(self._rows))
+            self._file.flush()
+            self._rows.clear()
+            if start_helper and BACKGROUND and self._formatted >= BACKGROUND_AFTER:
+                self._start_helper()
         if self._text_writer is not None:
             self._text_writer.writerows(self._text_rows)
             self._text_file.flush()
             self._text_rows.clear()
         self._flushed = time.perf_counter()
+
+    def _start_helper(self) -> None:
+        """From now on the helper process formats the rows (appending after those written);
+        if it cannot be started, this process goes on formatting them."""
+        try:
+            self._helper = _RowHelper(self.path, self._block.shape[1])
+        except OSError:
+            self._helper, self._helper_failed = None, True
 
     def record(self, t: float, values: np.ndarray) -> None:
         """Record one row if it is due (written out within :data:`FLUSH_INTERVAL`)."""
@@ -187,9 +307,12 @@ class CsvWriter:
             return
         if self._last is not None:
             self._write(*self._last)
-        self._flush()
+        self._flush(start_helper=False)
+        helper, self._helper = self._helper, None
         self._file.close()
         self._file = None
+        if helper is not None:
+            helper.close()
         if self._text_file is not None:
             self._text_file.close()
             self._text_file = self._text_writer = None

@@ -1,6 +1,8 @@
 """The FMU fast paths (issue 14) give the standard FMU path's results bit for bit.
 
-The host side (:data:`cosim.components.fmu.FAST_ACCESS`: one raw ctypes call on the value
+The in-process path (:data:`cosim.components.fmu.IN_PROCESS`) is off for the first two runs
+(the shared library with and without the fast paths) and on for a third. The host side
+(:data:`cosim.components.fmu.FAST_ACCESS`: one raw ctypes call on the value
 buffer) and the slave side (``fmi_support.guard.FAST_ACCESS``: a get served from the names
 found at the first call with the same references) are both switched off for the standard
 run. The power-train FMU is one of ours with direct feedthrough, so a get after a set
@@ -38,12 +40,13 @@ def powertrain_fmu(tmp_path_factory: pytest.TempPathFactory):
     return build_powertrain_fmu("m113", tmp_path_factory.mktemp("pt"))
 
 
-def _run(path, fast: bool) -> tuple[np.ndarray, FmuComponent]:
+def _run(path, fast: bool, in_process: bool = False) -> tuple[np.ndarray, FmuComponent]:
     from cosim.sprocket import vehicle_sprocket_radius
     from powertrain import contract
     from powertrain.plant import PlantData, point_mass_plant
 
     set_fast_access(fast)
+    fmu_module.IN_PROCESS = in_process
     try:
         driver = DriverComponent(Schedule(Table([(0.0, 0.0), (0.5, 5.0), (9.0, 5.0)])),
                                  steer=Schedule(Table([(0.0, 0.0)])), name="driver")
@@ -63,6 +66,7 @@ def _run(path, fast: bool) -> tuple[np.ndarray, FmuComponent]:
         return np.column_stack(list(recorder.arrays().values())), powertrain
     finally:
         set_fast_access(True)
+        fmu_module.IN_PROCESS = True
 
 
 def test_fast_fmu_paths_equal_the_standard_path_bit_for_bit(powertrain_fmu) -> None:
@@ -73,3 +77,6 @@ def test_fast_fmu_paths_equal_the_standard_path_bit_for_bit(powertrain_fmu) -> N
     assert np.ptp(fast[:, 0]) > 0 and fast.shape[0] == 81
     assert np.ptp(fast, axis=0).max() > 1.0  # the drive moved: outputs change
     np.testing.assert_array_equal(fast, standard)
+    in_process, component = _run(powertrain_fmu, fast=True, in_process=True)
+    assert component.in_process and component._in_vr._py is not None
+    np.testing.assert_array_equal(in_process, standard)

@@ -110,3 +110,31 @@ def test_failed_run_keeps_rows_up_to_the_failure_and_names_the_time(make_fmu, tm
     assert read_csv(out)["time"].tolist() == rec.time.tolist()
     assert np.allclose(rec.time, [0.0, 0.1, 0.2, 0.3], rtol=0, atol=1e-15)
     assert rec.result is res  # observers were finished
+
+
+@pytest.mark.parametrize(("columns", "every"), [(None, 1), (["b", "d"], 3)])
+def test_rows_formatted_by_the_helper_process_equal_those_formatted_here(
+        tmp_path, monkeypatch, columns, every):
+    """The helper process (issue 14) writes the very text this process writes: shortest
+    repr, -0.0, nan, inf, huge and tiny values, a selection, decimation."""
+    rng = np.random.default_rng(7)
+    labels, units = ["a", "b", "c", "d"], ["m", "s", "1", "N"]
+    special = [0.0, -0.0, math.nan, math.inf, -math.inf, 1e16, 1e-5, 5.0, 0.1, 2.0**-1074,
+               1.7976931348623157e308, 123456789.0]
+    rows = [np.array(rng.choice(special, 4) if k % 7 == 0
+                     else rng.normal(size=4) * 10.0 ** (k % 40 - 20)) for k in range(1500)]
+    files = {}
+    for name, background in (("here", False), ("helper", True)):
+        monkeypatch.setattr(observers, "BACKGROUND", background)
+        monkeypatch.setattr(observers, "BACKGROUND_AFTER", 0)
+        writer = CsvWriter(tmp_path / f"{name}.csv", columns, every=every)
+        writer.start(labels, units, 0.0)
+        for k, row in enumerate(rows):
+            writer.record(k * 1e-3, row)
+            if k == 300:
+                assert (writer._helper is not None) is background
+        writer.finish(None)
+        files[name] = (tmp_path / f"{name}.csv").read_bytes()
+    assert files["here"].count(b"\n") == 1 + -(-len(rows) // every) + (
+        (len(rows) - 1) % every != 0)
+    assert files["helper"] == files["here"]
