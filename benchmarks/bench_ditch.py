@@ -20,6 +20,10 @@ wheel contacts, sprocket teeth, the soil (terrain rays + soil law + ground memor
 alone (with their surface evaluations), the integrator.
 
     .venv/bin/python benchmarks/bench_ditch.py [--seconds 3] [--repeat 1] [--kernels]
+    .venv/bin/python benchmarks/bench_ditch.py --seconds 3 --repeat 2 --compare
+
+``--compare`` runs the chain with the in-process FMU path and the results helper process on
+and off (the FMU through its shared library, rows formatted in this process), interleaved.
 
 Warm caches assumed (run ``cosim run scenarios/ditch_detailed.toml`` once first). To compare
 two trees, run this file from each, interleaved (``--repeat 1`` several times in turn).
@@ -189,6 +193,42 @@ def print_chain(runs: list[dict]) -> None:
     print(json.dumps({"chain_us": c * 1e6, "rtf": dt / c}))
 
 
+def _chain_paths(on: bool) -> None:
+    """The in-process FMU path and the results helper process on or off (issue 14)."""
+    from cosim.components import fmu
+    from cosim.master import observers
+
+    fmu.IN_PROCESS = on
+    observers.BACKGROUND = on
+
+
+def compare_chain(seconds: float, repeat: int) -> None:
+    """The chain with its fast paths on ("fast") and off ("library": the FMU's shared library,
+    rows formatted in this process), interleaved, ``repeat`` runs each; the median runs'
+    splits and their ratio. The results helper's CPU time (another process) is not in the
+    chain's figure; it is printed apart."""
+    import resource
+
+    runs: dict[str, list[dict]] = {"fast": [], "library": []}
+    helper: dict[str, list[float]] = {"fast": [], "library": []}
+    for _ in range(repeat):
+        for case in runs:
+            _chain_paths(case == "fast")
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            r = run_chain(seconds)
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            runs[case].append(r)
+            helper[case].append((after.ru_utime + after.ru_stime - before.ru_utime
+                                 - before.ru_stime) / r["steps"])
+    _chain_paths(True)
+    for case, rs in runs.items():
+        print(f"[{case}]  results helper process CPU {np.median(helper[case]) * 1e6:.1f} us "
+              "per macro step (beside the chain)")
+        print_chain(rs)
+    f, lib = (sorted(x["chain"] for x in runs[c])[len(runs[c]) // 2] for c in runs)
+    print(f"library / fast per macro step: {lib / f:.3f}")
+
+
 def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 30) -> None:
     """Median cost of each kernel of one internal step, level ground against the ditch."""
     from _timing import per_iteration_us
@@ -338,8 +378,13 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1, help="chain runs (median shown)")
     parser.add_argument("--kernels", action="store_true", help="also the kernel breakdown")
     parser.add_argument("--no-chain", action="store_true", help="skip the chain runs")
+    parser.add_argument("--compare", action="store_true",
+                        help="the chain's fast paths (in-process FMU, results helper) on and "
+                        "off, interleaved")
     args = parser.parse_args()
-    if not args.no_chain:
+    if args.compare:
+        compare_chain(args.seconds, args.repeat)
+    elif not args.no_chain:
         print_chain([run_chain(args.seconds) for _ in range(args.repeat)])
     if args.kernels:
         kernel_breakdown()

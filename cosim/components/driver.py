@@ -15,6 +15,7 @@ event on a parameter calls ``set_parameter``, which for an FMU needs a tunable p
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
@@ -46,9 +47,29 @@ class Table:
         if np.any(np.diff(arr[:, 0]) <= 0):
             raise ParameterError(where, "points", "the first column must strictly increase")
         self.s, self.y = arr[:, 0].copy(), arr[:, 1].copy()
+        self._xs, self._ys = self.s.tolist(), self.y.tolist()
 
     def __call__(self, s: float) -> float:
-        return float(np.interp(s, self.s, self.y))
+        """``numpy.interp(s, self.s, self.y)`` for one point, operation for operation (the
+        same value bit for bit, tested), without numpy's per-call cost (issue 14)."""
+        xs, ys = self._xs, self._ys
+        s = float(s)
+        if len(xs) == 1:  # numpy: the one value, whatever s (NaN too)
+            return ys[0]
+        if s != s:  # NaN in, NaN out
+            return s
+        j = bisect_right(xs, s) - 1
+        if j < 0:
+            return ys[0]
+        if j >= len(xs) - 1 or xs[j] == s:
+            return ys[j]
+        slope = (ys[j + 1] - ys[j]) / (xs[j + 1] - xs[j])
+        value = slope * (s - xs[j]) + ys[j]
+        if value != value:  # numpy's fallback from the right end of the interval
+            value = slope * (s - xs[j + 1]) + ys[j + 1]
+            if value != value and ys[j] == ys[j + 1]:
+                value = ys[j]
+        return value
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,8 @@ from .observers import Observer
 from .result import RunResult
 from .wiring import Connection, Wiring
 
+_sum = np.add.reduce  # ndarray.sum without its Python wrapper (a call per macro step)
+
 
 class _StopRequest:
     """SIGINT handler for the duration of a run: ask to stop after the current step."""
@@ -226,7 +228,7 @@ class Master:
     def _check_finite(self, y: np.ndarray, t: float) -> None:
         # A finite sum means every value is finite (one reduction, cheap); a non-finite sum
         # may also be an overflow of huge finite values, so then look element by element.
-        if math.isfinite(y.sum()):
+        if math.isfinite(_sum(y)):
             return
         bad = ~np.isfinite(y[: self.wiring.n_outputs])
         if bad.any():
@@ -249,7 +251,8 @@ class Master:
             t, t_next = clock.time(k), clock.time(k_next)
             h = t_next - t
             self._t_try = t_next
-            self._apply_parameter_events(t)
+            if self._parameter_tracks:
+                self._apply_parameter_events(t)
             states = stepper.save() if alg.needs_rollback else None
             try:
                 try:

@@ -39,6 +39,22 @@ def test_table_validation_names_the_table():
     assert Table([(0, 0), (10, 5)])(4.0) == 2.0 and Table([(0, 0), (10, 5)])(20.0) == 5.0
 
 
+def test_table_equals_numpy_interp_bit_for_bit():
+    rng = np.random.default_rng(3)
+    tables = [[(0.0, 5.0)], [(0.0, 0.0), (0.5, 5.0), (9.0, 5.0)],
+              [(-1.0, 1e300), (0.0, -1e300), (1e-9, 3.0)]]
+    tables += [np.column_stack([np.cumsum(rng.uniform(1e-3, 2.0, n)) - 3.0,
+                                rng.normal(size=n) * 10.0]).tolist() for n in (2, 7, 50)]
+    for points in tables:
+        table = Table(points)
+        xs = np.array([p[0] for p in points])
+        probes = np.concatenate([xs, np.nextafter(xs, np.inf), np.nextafter(xs, -np.inf),
+                                 rng.uniform(xs[0] - 2.0, xs[-1] + 2.0, 2000),
+                                 [np.inf, -np.inf, np.nan]])
+        got = np.array([table(float(s)) for s in probes])
+        np.testing.assert_array_equal(got, np.interp(probes, table.s, table.y))
+
+
 def test_speed_reference_over_time():
     drv = DriverComponent(Schedule(Table([(0.0, 0.0), (2.0, 4.0)])))
     assert [p.name for p in drv.inputs] == ["speed"]  # for the distance it reports
