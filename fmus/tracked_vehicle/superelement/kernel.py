@@ -1475,9 +1475,10 @@ def _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut, de
     d = guess if lo < guess < hi else hi
     last = 0  # which end moved last (+1 hi, -1 lo): Illinois halves the stale end's value
     step_prev = 0.0  # the last Newton step's length (0: the last step was not Newton's)
+    inv_facing = 1.0 / facing
     for _ in range(STRING_ITERATIONS):
-        g, slope = _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope,
-                                   rut, depth_prev, area, k_string, k_taut, facing)
+        g, slope = _string_balance_newton(remember, row, b, d, delta, base, rate_slope, rut,
+                                          depth_prev, area, k_string, k_taut, inv_facing)
         if d >= delta and g <= 0.0:  # no soil pressure even at the full depth: no deflection
             return delta
         if g == 0.0:
@@ -1559,6 +1560,19 @@ def _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope, rut
     y = (delta - d) / facing
     ky = k_taut * y * y
     return area * p - (k_string + ky) * y, area * dp + (k_string + 3.0 * ky) / facing
+
+
+@njit(cache=True, inline="always")
+def _string_balance_newton(remember, row, b, d, delta, base, rate_slope, rut, depth_prev, area,
+                           k_string, k_taut, inv_facing):
+    """:func:`_string_balance` to rounding, with two multiplications where it divides: the
+    rate rate_slope (d − base), the deflection (delta − d) / facing by 1 / facing (Newton's
+    iterates; a root moves by rounding, far below the solver's tolerance)."""
+    p, dp = _law_pressure_slope(remember, row, b, d, rate_slope * (d - base), rate_slope, rut,
+                                depth_prev)
+    y = (delta - d) * inv_facing
+    ky = k_taut * y * y
+    return area * p - (k_string + ky) * y, area * dp + (k_string + 3.0 * ky) * inv_facing
 
 
 # compiled on its own (see "stages" above), with the step's error model (see advance), and
