@@ -2001,19 +2001,33 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             for j in range(i + 1):
                 M[i, j] += a_l * g_l[j]
                 M[i, j] += a_lat * g_lat[j]
+        # An entry i >= 6 with a product is an arm's or the drive's row (> 5): its chassis
+        # columns j < 6 (index j) all lie in the lower triangle, without the test; each
+        # entry of M still takes its terms in the loop's order (lengthwise, then sideways).
         for i in range(6, 9):
             a_l = hc_l * g_l[i]
             a_lat = hc_lat * g_lat[i]
             r_l = idx_l[i]
             r_lat = idx_lat[i]
-            if a_l != 0.0:
-                for j in range(9):
+            if a_l != 0.0 and a_lat != 0.0:
+                for j in range(6):
+                    M[r_l, j] += a_l * g_l[j]
+                    M[r_lat, j] += a_lat * g_lat[j]
+                for j in range(6, 9):
                     if r_l >= idx_l[j]:
                         M[r_l, idx_l[j]] += a_l * g_l[j]
-                    if a_lat != 0.0 and r_lat >= idx_lat[j]:
+                    if r_lat >= idx_lat[j]:
                         M[r_lat, idx_lat[j]] += a_lat * g_lat[j]
+            elif a_l != 0.0:
+                for j in range(6):
+                    M[r_l, j] += a_l * g_l[j]
+                for j in range(6, 9):
+                    if r_l >= idx_l[j]:
+                        M[r_l, idx_l[j]] += a_l * g_l[j]
             elif a_lat != 0.0:
-                for j in range(9):
+                for j in range(6):
+                    M[r_lat, j] += a_lat * g_lat[j]
+                for j in range(6, 9):
                     if r_lat >= idx_lat[j]:
                         M[r_lat, idx_lat[j]] += a_lat * g_lat[j]
         D[D_SINK_SUM + s] += delta
