@@ -600,6 +600,7 @@ RESISTANCE_V_EPS = 0.05  # speed over which a resistance's direction turns at st
 # lying on the ground face (above): cos 30° to cos 15°; on level ground a chord tilts by the
 # arms' different deflections, a few degrees, and keeps the ground's frame
 EDGE_FACING = (0.866, 0.966)
+EDGE_FACING_INV = 1.0 / (EDGE_FACING[1] - EDGE_FACING[0])  # the blend's slope [1]
 STRING_TOLERANCE = 2.0**-40  # a string point's soil depth to this share of its bracket
 STRING_ITERATIONS = 40  # at most (Newton takes ~4, false position took ~9, bisection 40)
 
@@ -1284,10 +1285,11 @@ def chord_frame(ax, ay, az, bx, by, bz, ex, ey):
     if tx * ex[0] + ty * ex[1] + tz * ex[2] < 0.0:
         tx, ty, tz = -tx, -ty, -tz
     tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-    tx, ty, tz = tx / tn, ty / tn, tz / tn
+    inv = 1.0 / tn  # one division a normalisation (three multiplications)
+    tx, ty, tz = tx * inv, ty * inv, tz * inv
     ux, uy, uz = ty * ey[2] - tz * ey[1], tz * ey[0] - tx * ey[2], tx * ey[1] - ty * ey[0]
-    un = math.sqrt(ux * ux + uy * uy + uz * uz)
-    return tx, ty, tz, ux / un, uy / un, uz / un, tn
+    inv = 1.0 / math.sqrt(ux * ux + uy * uy + uz * uz)
+    return tx, ty, tz, ux * inv, uy * inv, uz * inv, tn
 
 
 @njit(cache=True, _nrt=False)  # a call, not inlined into the step: a shorter compile
@@ -1755,19 +1757,19 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             # and the shear in the ground plane along the heading; where the surface turns
             # steeply against the chord (a wall face, the fillet of its edge) the edge
             # presses the chord's face. Blended over EDGE_FACING (continuous in the pose).
-            w = min(max((facing - EDGE_FACING[0]) / (EDGE_FACING[1] - EDGE_FACING[0]), 0.0),
-                    1.0)
+            # (normalised by one division each and multiplications)
+            w = min(max((facing - EDGE_FACING[0]) * EDGE_FACING_INV, 0.0), 1.0)
             en = ex[0] * nx + ex[1] * ny + ex[2] * nz
             gx_, gy_, gz_ = ex[0] - en * nx, ex[1] - en * ny, ex[2] - en * nz
-            gn = math.sqrt(gx_ * gx_ + gy_ * gy_ + gz_ * gz_)
-            tx, ty, tz = (w * gx_ / gn + (1.0 - w) * tx, w * gy_ / gn + (1.0 - w) * ty,
-                          w * gz_ / gn + (1.0 - w) * tz)
-            tn = math.sqrt(tx * tx + ty * ty + tz * tz)
-            tx, ty, tz = tx / tn, ty / tn, tz / tn
+            wg = w / math.sqrt(gx_ * gx_ + gy_ * gy_ + gz_ * gz_)
+            tx, ty, tz = (wg * gx_ + (1.0 - w) * tx, wg * gy_ + (1.0 - w) * ty,
+                          wg * gz_ + (1.0 - w) * tz)
+            inv = 1.0 / math.sqrt(tx * tx + ty * ty + tz * tz)
+            tx, ty, tz = tx * inv, ty * inv, tz * inv
             fnx, fny, fnz = (w * nx + (1.0 - w) * ux3, w * ny + (1.0 - w) * uy3,
                              w * nz + (1.0 - w) * uz3)
-            fn = math.sqrt(fnx * fnx + fny * fny + fnz * fnz)
-            fnx, fny, fnz = fnx / fn, fny / fn, fnz / fn
+            inv = 1.0 / math.sqrt(fnx * fnx + fny * fny + fnz * fnz)
+            fnx, fny, fnz = fnx * inv, fny * inv, fnz * inv
         lx, ly, lz = fny * tz - fnz * ty, fnz * tx - fnx * tz, fnx * ty - fny * tx
         # Sinkage rate from the point's full velocity (the wheel offsets turn with the hull, and
         # the normal force's moment about the wheel centres goes to the hull).
@@ -1796,8 +1798,9 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         # implicit update of the shear displacement (transport out of the contact at |v_t|)
         X = max(contact_distance[k], x_min)
         gain = h / (1.0 + h * abs(v_t[s]) / X)
-        j_l = (x[js] + h * v_long) * gain / h
-        j_lat = (x[js + 1] + h * v_lat) * gain / h
+        gain_h = gain / h
+        j_l = (x[js] + h * v_long) * gain_h
+        j_lat = (x[js + 1] + h * v_lat) * gain_h
         p_string = 0.0  # > 0: the soil's pressure at a string's root, from the string
         if carrier[k, 0] != carrier[k, 1] and delta > (rut if remember else 0.0):
             # Belt between two carriers is on a string, in series with the soil: an end span
@@ -1858,8 +1861,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 st = _point_stresses(row, b, delta, delta_dot, j_l + gain * dv,
                                      j_lat + gain * dv, v_long + dv, v_lat + dv)
                 tau_l2, tau_lat2 = st[1], st[2]
-        c_l = max(-(tau_l2 - tau_l) / dv, 0.0) * area
-        c_lat = max(-(tau_lat2 - tau_lat) / dv, 0.0) * area
+        c_l = max((tau_l - tau_l2) * (area / dv), 0.0)
+        c_lat = max((tau_lat - tau_lat2) * (area / dv), 0.0)
         if row[F_FIRM_MU] > 0.0:
             # Firm ground (pads on a road): the pads' hysteresis, a Kelvin-Voigt damper on the
             # shear displacement's rate (zero in steady rolling, where j is steady), within
@@ -1868,8 +1871,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             c_pad = tau_max / row[F_K_SHEAR] * pad_time
             tau_l = min(max(tau_l - c_pad * (j_l - x[js]) / h, -tau_max), tau_max)
             tau_lat = min(max(tau_lat - c_pad * (j_lat - x[js + 1]) / h, -tau_max), tau_max)
-            c_l += c_pad * gain / h * area
-            c_lat += c_pad * gain / h * area
+            c_l += c_pad * gain_h * area
+            c_lat += c_pad * gain_h * area
         x[js] = j_l
         x[js + 1] = j_lat
         pa = p * area
