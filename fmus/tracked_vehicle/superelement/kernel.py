@@ -1900,8 +1900,9 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                     z_prev = min(read_near(keys, slots, cells, inv_cell,
                                            hit[1] + ahead * tx / hn,
                                            hit[2] + ahead * ty / hn, tile)[1], delta)
-                r_c = b * k_soil * (delta ** (n_exp + 1.0) - z_prev ** (n_exp + 1.0)) \
-                    / (n_exp + 1.0)
+                # (0^(n+1) is 0: no power for virgin soil, the same value)
+                z_prev_n1 = z_prev ** (n_exp + 1.0) if z_prev != 0.0 else 0.0
+                r_c = b * k_soil * (delta ** (n_exp + 1.0) - z_prev_n1) / (n_exp + 1.0)
                 f_comp = -r_c * math.tanh(v_run / RESISTANCE_V_EPS)
                 D[dcomp + s] += r_c
         # carried by the two carriers: normal, sideways and (off the run) lengthwise shear
