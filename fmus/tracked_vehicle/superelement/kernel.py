@@ -533,7 +533,10 @@ D_WHEEL_LOAD = 6  # 6..6+n-1 ground normal force carried by each wheel [N]
 # after the n wheel loads, offsets d_*(n): total normal ground force, world z [N]; shear force
 # along the heading per side [N]; deepest sinkage [m]; compaction resistance per side [N];
 # total ground force on the vehicle, world [N]; its moment about the lumped mass centre,
-# world [N m]; then the belt's force on each support roller [N] (side 0 first)
+# world [N m]; then the belt's force on each support roller [N] (side 0 first); then, per
+# ground point, how much its string's deflection lengthened the belt's path [m] (d_path), and
+# the last step's lengthwise ground force per side [N]: both read by the next step's tension,
+# so they are not zeroed at the start of a step
 
 
 @njit(cache=True)
@@ -571,9 +574,16 @@ def d_roller_load(n):
     return 18 + n
 
 
-def n_diagnostics(n_arms: int = N_ARMS, n_rollers_total: int = 0) -> int:
-    """Length of the diagnostics vector for ``n_arms`` and ``n_rollers_total`` (both sides)."""
-    return d_roller_load(n_arms) + n_rollers_total
+@njit(cache=True)
+def d_path(n, r):
+    """Offset of the ground points' path lengthening for ``n`` arms and ``r`` rollers."""
+    return 18 + n + r
+
+
+def n_diagnostics(n_arms: int = N_ARMS, n_rollers_total: int = 0, n_points: int = 0) -> int:
+    """Length of the diagnostics vector for ``n_arms``, ``n_rollers_total`` (both sides) and
+    ``n_points`` ground points."""
+    return d_roller_load(n_arms) + n_rollers_total + n_points + 2
 
 
 # those of the built-in vehicle (five stations a side, no rollers)
@@ -1288,17 +1298,32 @@ def chord_frame(ax, ay, az, bx, by, bz, ex, ey):
 
 
 @njit(cache=True, _nrt=False)  # a call, not inlined into the step: a shorter compile
-def belt_envelopes(model, kin, scratch):
+def belt_envelopes(model, kin, scratch, D):
     """Per side, the belt's envelope at this step: its tension [N] into ``scratch.tension``
     and each circle's force per newton of tension into ``scratch.fu``, ``scratch.fv``; read
     by the strings of :func:`ground_point_loads` and applied by :func:`belt_tension` (one
-    envelope a side and step)."""
+    envelope a side and step).
+
+    The belt is one closed loop: where the ground deflects a span off the envelope (a wall
+    edge pressing the end span or the run between two wheels), the path round the circles is
+    longer than the envelope by the deflected strings' lengthening, and the tensioner and the
+    pins answer for the whole belt. That lengthening is the last step's (``D`` from
+    :func:`d_path`, written by :func:`ground_point_loads`): one internal step late, against
+    contact times of tens of milliseconds. Without it the belt slackened whenever an edge
+    lifted the first wheel into jounce (the envelope shortens): 3 kN on the shipped ditch's
+    far wall against the detailed chain's 8-17 kN.
+    """
     cu, cv, rad, fu, fv = scratch.cu, scratch.cv, scratch.rad, scratch.fu, scratch.fv
     tension, length0 = scratch.tension, model.belt_length0
     t0, k_belt = model.belt_tension0, model.belt_stiffness
+    side = model.gp_side
+    dp = d_path(model.arm_mass.shape[0], model.roller_hubs.shape[0])
     for s in range(2):
         _belt_circles(s, kin.wheel_ch, model, cu, cv, rad)
         length = belt_envelope_into(cu, cv, rad, fu[s], fv[s], scratch)
+        for k in range(side.shape[0]):
+            if side[k] == s:
+                length += D[dp + k]
         tension[s] = max(t0 + k_belt * (length - length0[s]), 0.0)
 
 
@@ -1375,7 +1400,8 @@ def string_depth(remember, row, b, delta, delta_dot, rut, depth_prev, area, k_st
     deflection lengthens the belt's path by y² L / (2 a (L − a)), which the belt stiffness K
     (tensioner and stretch in series) answers with that much more tension; ``k_taut`` =
     K L² / (2 a² (L − a)²) is the force it adds (a belt pressed by an edge grows taut). The
-    extra tension is the point's own: the other points' deflections are not added to it.
+    other points' deflections come in through T (:func:`belt_envelopes`: the belt's path
+    with every deflected string, of the last step, less this point's own).
     Solved on d over [rut, delta] by false position with the Illinois modification (the
     force balance is a smooth, rising function of d, so it converges superlinearly: a handful
     of law evaluations instead of bisection's 40), to 2^-40 of the bracket, as bisection did.
@@ -1479,6 +1505,21 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     tile[0] = NO_TILE
     e_end, sp_lever, v_sp = spans.e, spans.sp_lever, spans.v_sp
     tension = scratch.tension  # belt tension per side (belt_envelopes)
+    dpath = d_path(n, model.roller_hubs.shape[0])  # each point's path lengthening
+    # The tight side. The envelope's tension is the slack side's; the lengthwise ground force
+    # F on the lower run reaches the sprocket through the belt, so the run's tension grows
+    # by F from its front end to its rear (front or rear drive alike: driving forward, the
+    # front span is slack and the rear span tight; braking, the other way round). Spread
+    # along the run in proportion to the contact distance, from the last step's F.
+    f_run0 = D[dpath + side.shape[0]]
+    f_run1 = D[dpath + side.shape[0] + 1]
+    run0 = run1 = 0.0  # each side's contact length [m]
+    for k in range(side.shape[0]):
+        if on_run[k]:
+            if side[k] == 0:
+                run0 = max(run0, contact_distance[k])
+            else:
+                run1 = max(run1, contact_distance[k])
     # the run's sinkage under each end wheel (its points first), cast only when a span or wrap
     # point of that wheel needs it (on level ground never: a point above the ground skips it)
     end_depth, end_ray = scratch.end_depth, scratch.end_ray
@@ -1487,6 +1528,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     for k in range(side.shape[0]):
         s = side[k]
         area = point_area[k]
+        own_path = D[dpath + k]  # this point's share of the last step's tension
+        D[dpath + k] = 0.0
         # The point from its two carriers. Each carrier is a road wheel (the belt under a
         # free-spinning wheel moves with the wheel centre, less the belt speed) or a hull circle
         # (sprocket, idler: a hull point). The point and its velocity interpolate the two
@@ -1662,9 +1705,16 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             # the wrap of an end wheel) have no string.
             lam = weight[k, 1]  # along the span, from its first carrier to its second
             reach = lam * (1.0 - lam) * chord  # a (L - a) / L
+            f_run, run = (f_run0, run0) if s == 0 else (f_run1, run1)
+            share = min(contact_distance[k] / run, 1.0) if run > 0.0 else 0.0
+            tight = max(-f_run, 0.0) + f_run * share
+            straight = delta
             delta, delta_dot = string_depth(
                 remember, row, b, delta, delta_dot, rut, depth_prev, area,
-                tension[s] / reach, k_belt / (2.0 * reach * reach), facing)
+                (max(tension[s] - k_belt * own_path, 0.0) + tight) / reach,
+                k_belt / (2.0 * reach * reach), facing)
+            y = (straight - delta) / facing  # the string's deflection: the belt's path
+            D[dpath + k] = y * y / (2.0 * reach)  # grows by y² L / (2 a (L − a))
         # One finite difference for both directions: the shear laws are separable in them
         # (Janosi) or isotropic with a negligible cross term near pure slip (firm friction).
         dv = SLIP_FD_STEP
@@ -2177,10 +2227,15 @@ def step_into(x, h, inputs, model, ground, relax, D, kin, loads, scratch):
     """:func:`tree_step` with its work arrays given (``kin``, ``loads``, ``scratch``: from
     :func:`new_kinematics`, :func:`new_loads`, :func:`new_scratch`; overwritten), so that a
     run of steps allocates them once."""
-    D[:] = 0.0
+    n = model.arm_mass.shape[0]
+    dpath = d_path(n, model.roller_hubs.shape[0])
+    last = dpath + model.gp_side.shape[0]  # the last step's lengthwise ground force a side
+    D[last] = D[d_traction(n)]
+    D[last + 1] = D[d_traction(n) + 1]
+    D[:dpath] = 0.0
     arm_kinematics(x, model, kin)
     chassis_loads(inputs, model, kin, loads)
-    belt_envelopes(model, kin, scratch)
+    belt_envelopes(model, kin, scratch, D)
     ground_point_loads(x, h, model, ground, kin, loads, D, scratch)
     belt_tension(model, kin, loads, D, scratch)
     suspension(x, model, loads)

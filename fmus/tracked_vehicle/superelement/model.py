@@ -264,7 +264,8 @@ class SuperelementVehicle:
         self._constant_outputs = self._model_ports_constant()
         self._time = 0.0
         self._x = self._initial_state(tuple(options.initial_position), options.initial_yaw)
-        self._diag = np.zeros(K.n_diagnostics(self._n_arms, N_SIDES * data.n_rollers))
+        self._diag = np.zeros(K.n_diagnostics(self._n_arms, N_SIDES * data.n_rollers,
+                                              self._model.gp_side.shape[0]))
         self.settle_report: SettleReport | None = None
         if options.settle:
             self.settle()
@@ -612,7 +613,7 @@ class SuperelementVehicle:
                                  False, True))
                 rows.extend(self._arc_rows(s, arm, math.copysign(1.0, float(n[0])),
                                            math.atan2(abs(float(n[0])), -float(n[1])),
-                                           r_wheel, arc_n, arc_clear, width,
+                                           r_wheel, arc_n, arc_clear, width, pitch,
                                            self._contact_length if rear else 0.0, True))
             # the rims no end span wraps: ahead of and behind each wheel, where an edge (a
             # wall's top, a step) presses the belt onto the wheel before it reaches the
@@ -623,7 +624,7 @@ class SuperelementVehicle:
                         continue  # the end span's wrap (above)
                     rows.extend(self._arc_rows(s, a, ahead, params.wheel_arc_angle, drop,
                                                params.points_per_wheel_arc, arc_clear, width,
-                                               x_front - wheels[a, 0], False))
+                                               pitch, x_front - wheels[a, 0], False))
         side, c0, c1, lam, off0, off1, x_contact, area, via_belt, relief = zip(*rows,
                                                                                strict=True)
         lam_a = np.array(lam)
@@ -647,7 +648,7 @@ class SuperelementVehicle:
 
     @staticmethod
     def _arc_rows(s: int, arm: int, side: float, wrap: float, r_wheel: float, count: int,
-                  clearance: float, width: float, x_contact: float,
+                  clearance: float, width: float, pitch: float, x_contact: float,
                   relief: bool) -> list[tuple]:
         """Ground points on the belt wrapped round a road wheel, ahead of it (``side`` +1)
         or behind it (−1), from ``clearance`` [m] above the wheel's bottom up to ``wrap``
@@ -660,6 +661,13 @@ class SuperelementVehicle:
         wheel), so its face normal is the wheel's radius and it has no string of its own.
         ``relief``: the point presses only soil deeper than the run's sinkage under the
         wheel (an end wheel's wrap, see :class:`~.kernel.TreeModel` ``gp_relief``).
+
+        The points share the arc's belt face, but never less than one link's: the belt is
+        rigid links a ``pitch`` long, and an edge that meets a shorter arc presses the whole
+        link lying there onto it (the M113's front wrap, 17-25 deg of a 0.35 m circle, is
+        5 cm of belt: its two points bore an edge on 0.009 m² each, a link's face is
+        0.058 m², and cut the shipped ditch's far wall 14 cm deep where the detailed
+        model's chain, lying on it, cut 6-7 cm).
         """
         start = math.acos(max(1.0 - clearance / r_wheel, -1.0))
         rows: list[tuple] = []
@@ -669,7 +677,7 @@ class SuperelementVehicle:
             phi = start + (wrap - start) * (k + 0.5) / count
             d = np.array([side * math.sin(phi), 0.0, -math.cos(phi)]) * r_wheel
             tangent = np.array([math.cos(phi), 0.0, side * math.sin(phi)]) * ARC_CHORD_HALF
-            area = width * r_wheel * (wrap - start) / count
+            area = width * max(r_wheel * (wrap - start), pitch) / count
             rows.append((s, arm, arm, 0.5, d + tangent, d - tangent, x_contact, area, False,
                          relief))
         return rows
