@@ -36,9 +36,10 @@ def test_equal_records_meet_it_and_a_factor_three_band_does_not():
 
 @pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="issue 15 item 3 open: measured 2026-12-22 on the "
-                   "merged head, 8 of 13 bands within 2x (out: 2.0 Hz 0.26x, 2.5 Hz 0.35x, "
-                   "5.0 Hz 0.40x, 6.3 Hz 0.28x, 10 Hz 0.34x: the super-element's hull is thrown "
-                   "up as wheels 2-3 climb out of the ditch); peak 1.09x (met)")
+                   "merged head (belt tension at the walls), 12 of 13 bands within 2x (out: "
+                   "2.5 Hz 0.41x: the detailed hull hops as its rear arm is driven onto the "
+                   "jounce stop climbing out, the super-element's rests 1-2 cm short of it); "
+                   "peak 0.997x (met)")
 def test_shipped_ditch_scenarios_meet_the_must_show(tmp_path):
     """Both shipped ditch scenarios run as the user runs them (~20 min of the detailed
     model on a loaded 2-core machine): every 1/3-octave band up to 20 Hz of the
