@@ -165,7 +165,10 @@ class IOSystemStepper:
         """
         uu = self._check_input(t, u)
         if self._compiled is not None:
-            y = np.array(self._evaluate(t, uu)[0])
+            values = self._evaluate(t, uu)[0]
+            y = np.array(values, dtype=float)
+            if math.isfinite(sum(values)):  # one test on the list (cheaper than y.sum())
+                return y
         else:
             y = np.asarray(self.sys._out(t, np.array(self._x), np.array(uu)), dtype=float)
         if not math.isfinite(y.sum()):

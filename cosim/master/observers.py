@@ -97,7 +97,7 @@ BACKGROUND = True
 50-75 µs, as much as the rest of the master; the helper gets the rows as raw doubles and
 writes exactly the text this process would. Off: every row formatted here."""
 
-BACKGROUND_AFTER = 500
+BACKGROUND_AFTER = 200
 """Rows formatted in this process before the helper starts (a short run, a test, pays no
 process start)."""
 

@@ -19,6 +19,7 @@ call" into the status *error* and forward error and warning messages to the host
 from __future__ import annotations
 
 import math
+import operator
 import sys
 from collections.abc import Mapping, Sequence
 from enum import StrEnum
@@ -46,9 +47,12 @@ def _list_getter(names: Sequence[str]) -> Any:
     get = _tuple_getter(names)
     return lambda values: list(get(values))
 
+_NO_PLAN = object()
+
 #: Serve a get with the value references of an earlier get (the host's per-step reads) from
-#: the names found then, instead of looking every reference up again (issue 14). Off: every
-#: call resolves each reference (the benchmark compares both; the values are the same).
+#: the names found then, instead of looking every reference up again, and a set of Real inputs
+#: with one finiteness and bounds test (issue 14). Off: every call resolves and checks each
+#: reference (the benchmark compares both; the values are the same).
 FAST_ACCESS = True
 
 
@@ -131,6 +135,9 @@ class GuardedSlave:
         # (type, *value references) -> (element names, reads an output), or None where the
         # general path must answer (an unknown or mistyped reference, the independent one)
         self._get_plans: dict[tuple[Any, ...], tuple[tuple[str, ...], bool, Any] | None] = {}
+        # value references of a Real set -> (names, lower bounds, upper bounds) of inputs
+        # only, or None where the general path must answer
+        self._set_plans: dict[tuple[int, ...], Any] = {}
         self._output_names = tuple(s.name for s in self.OUTPUTS)
         self._output_getter = _tuple_getter(self._output_names)
         self._inputs = {s.name: s for s in self.INPUTS}
@@ -364,6 +371,22 @@ class GuardedSlave:
 
     def _set(self, vrs: Sequence[int], values: Sequence[Any], type_: str) -> None:
         """Set the variables ``vrs`` from ``values`` (an array takes as many as it has)."""
+        if FAST_ACCESS and type_ == "Real":
+            key = tuple(vrs)
+            plan = self._set_plans.get(key, _NO_PLAN)
+            if plan is _NO_PLAN:
+                plan = self._set_plans[key] = self._set_plan(vrs)
+            if plan is not None and len(values) == len(plan[0]):
+                names, lows, highs = plan
+                floats = list(map(float, values))
+                # all finite and within bounds: stored as the general path stores them;
+                # anything else goes the general way, which says what is wrong
+                if (math.isfinite(sum(floats)) and all(map(operator.le, lows, floats))
+                        and all(map(operator.le, floats, highs))):
+                    self._values.update(zip(names, floats, strict=True))
+                    if self.FEEDTHROUGH:
+                        self._inputs_dirty = True
+                    return
         offset = 0
         for vr in vrs:
             d = self._by_vr.get(vr)
@@ -379,6 +402,19 @@ class GuardedSlave:
             for name, value in zip(d.names, chunk, strict=True):
                 if not self._set_one(name, d.kind, value, type_):
                     return
+
+    def _set_plan(self, vrs: Sequence[int]) -> tuple[tuple[str, ...], tuple[float, ...],
+                                                     tuple[float, ...]] | None:
+        """Element names and bounds for a set of Real inputs only (the host's per-step write),
+        which :meth:`_set` may store after one finiteness and bounds test; None otherwise."""
+        declared = [self._by_vr.get(vr) for vr in vrs]
+        if any(d is None or d.type != "Real" or d.kind != "input" for d in declared):
+            return None
+        names = tuple(name for d in declared for name in d.names)  # type: ignore[union-attr]
+        signals = [self._inputs[name] for name in names]
+        lows = tuple(-math.inf if g.min is None else float(g.min) for g in signals)
+        highs = tuple(math.inf if g.max is None else float(g.max) for g in signals)
+        return names, lows, highs
 
     def _set_one(self, name: str, kind: str, value: Any, type_: str) -> bool:
         if kind == "independent":

@@ -11,6 +11,7 @@ recomputes its outputs: the path where a stale answer would show.
 
 from __future__ import annotations
 
+import math
 import sys
 
 import numpy as np
@@ -80,3 +81,42 @@ def test_fast_fmu_paths_equal_the_standard_path_bit_for_bit(powertrain_fmu) -> N
     in_process, component = _run(powertrain_fmu, fast=True, in_process=True)
     assert component.in_process and component._in_vr._py is not None
     np.testing.assert_array_equal(in_process, standard)
+
+
+@pytest.mark.parametrize(("port", "value", "text"), [
+    ("steer", 1.5, "is outside [-1.0, 1.0]"), ("steer", -1.0000001, "is outside"),
+    ("speed", math.inf, "inputs must be finite"), ("speed_ref", math.nan, "must be finite"),
+    ("steer", 1.0, None), ("steer", -1.0, None)])
+def test_input_checks_are_the_same_with_the_fast_paths(powertrain_fmu, port, value, text):
+    """The slave's one-test set of Real inputs (fast path) refuses and accepts exactly what the
+    per-input checks do, with the same message; in process and through the library."""
+    from cosim.errors import StepError
+    from cosim.sprocket import vehicle_sprocket_radius
+
+    seen = []
+    for fast, in_process in ((False, False), (True, False), (True, True)):
+        set_fast_access(fast)
+        fmu_module.IN_PROCESS = in_process
+        component = FmuComponent(powertrain_fmu, name="powertrain",
+                                 parameters={"sprocket_radius": vehicle_sprocket_radius("")})
+        try:
+            component.initialise(0.0)
+            u = np.array([float(p.start or 0.0) for p in component.inputs])
+            component.set_inputs(u)
+            component.do_step(0.0, 0.01)
+            u[[p.name for p in component.inputs].index(port)] = value
+            try:
+                component.set_inputs(u)
+                component.do_step(0.01, 0.01)
+                seen.append(("ok", component.get_outputs().tolist()))
+            except StepError as exc:
+                seen.append(("error", str(exc)))
+        finally:
+            component.terminate()
+            set_fast_access(True)
+            fmu_module.IN_PROCESS = True
+    assert seen[0] == seen[1] == seen[2]
+    if text is None:
+        assert seen[0][0] == "ok"
+    else:
+        assert seen[0][0] == "error" and text in seen[0][1], seen[0]
