@@ -106,8 +106,9 @@ def run_chain(seconds: float) -> dict:
 
 
 class _ModelClock:
-    """Times the model inside the vehicle FMU: ``TrackedVehicle._step`` (the Vehicle API's
-    step: compiled kernel plus the model's own Python), process CPU time [s]."""
+    """Times the model inside the vehicle FMU: ``TrackedVehicle._step`` or ``_step_values``
+    (the Vehicle API's step: compiled kernel plus the model's own Python), process CPU time
+    [s]."""
 
     def __init__(self) -> None:
         self.cpu, self.patched = 0.0, []
@@ -117,7 +118,13 @@ class _ModelClock:
                 self._wrap(module.TrackedVehicle)
 
     def _wrap(self, cls: type) -> None:
-        clock, original = time.process_time, cls._step
+        # the dict step and, where the slave has it, the vector step (the one it takes)
+        for attr in ("_step", "_step_values"):
+            if hasattr(cls, attr):
+                self._wrap_one(cls, attr)
+
+    def _wrap_one(self, cls: type, attr: str) -> None:
+        clock, original = time.process_time, getattr(cls, attr)
 
         def timed(slave, t, dt, inputs):
             c0 = clock()
@@ -126,12 +133,12 @@ class _ModelClock:
             finally:
                 self.cpu += clock() - c0
 
-        cls._step = timed
-        self.patched.append((cls, original))
+        setattr(cls, attr, timed)
+        self.patched.append((cls, attr, original))
 
     def close(self) -> None:
-        for cls, original in self.patched:
-            cls._step = original
+        for cls, attr, original in self.patched:
+            setattr(cls, attr, original)
 
 
 def _set_fast(on: bool, in_process: bool | None = None, background: bool | None = None) -> None:

@@ -127,6 +127,8 @@ def run_chain(seconds: float) -> dict:
         def wrap_model() -> None:  # the FMU loads its copy of the package at instantiation
             for slave in _modules("tracked_vehicle.fmu.slave"):
                 cpu.wrap(slave.TrackedVehicle, "_step", "vehicle model + recorder")
+                if hasattr(slave.TrackedVehicle, "_step_values"):  # the vector step
+                    cpu.wrap(slave.TrackedVehicle, "_step_values", "vehicle model + recorder")
                 cpu.wrap(slave.TrackedVehicle, "_record", "pose recorder")
             for model in _modules("tracked_vehicle.detailed.model"):
                 # the packed call (this tree) or the call with every array (older trees)

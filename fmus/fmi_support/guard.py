@@ -129,6 +129,7 @@ class GuardedSlave:
         self._error = ""
         self._started_with: dict[str, Any] | None = None  # parameters the model was built with
         self._inputs_dirty = False
+        self._vector_step = False  # the model's step gives its outputs as one vector
         self._end_requested = ""  # why the model asks the host to end the simulation
         self._values: dict[str, Any] = {}
         self._by_vr: dict[int, Declared] = {}
@@ -160,6 +161,15 @@ class GuardedSlave:
 
     def _step(self, t: float, dt: float, inputs: Mapping[str, float]) -> Mapping[str, float]:
         """Advance the model from ``t`` by ``dt`` [s]; return the outputs at ``t + dt``."""
+        raise NotImplementedError
+
+    def _output_order(self) -> tuple[str, ...] | None:
+        """Names of the vector :meth:`_step_values` returns, when the model offers one
+        (after :meth:`_start`); None: :meth:`_step` only."""
+        return None
+
+    def _step_values(self, t: float, dt: float, inputs: Mapping[str, float]) -> Any:
+        """:meth:`_step` with the outputs as one vector in :meth:`_output_order`."""
         raise NotImplementedError
 
     def _outputs_now(self, t: float, inputs: Mapping[str, float]) -> Mapping[str, float]:
@@ -253,6 +263,8 @@ class GuardedSlave:
             _check_parameter(p, params[p.name])
         self._check_parameters(params)
         outputs = self._start(params, self._time)
+        # the model's vector in this slave's output order: the step stores it as it is
+        self._vector_step = self._output_order() == self._output_names
         self._started_with = dict(params)
         self._store_outputs(outputs, self._time)
         self._inputs_dirty = bool(self.FEEDTHROUGH)
@@ -299,11 +311,23 @@ class GuardedSlave:
 
     def _do_step(self, t: float, dt: float) -> bool:
         inputs = {name: self._values[name] for name in self._inputs}
-        outputs = self._step(t, dt, inputs)
-        self._time = t + dt
-        self._store_outputs(outputs, self._time)
+        if FAST_ACCESS and self._vector_step:
+            values = self._step_values(t, dt, inputs).tolist()
+            self._time = t + dt
+            self._store_output_list(values, self._time)
+        else:
+            outputs = self._step(t, dt, inputs)
+            self._time = t + dt
+            self._store_outputs(outputs, self._time)
         self._inputs_dirty = False
         return True
+
+    def _store_output_list(self, values: list[float], t: float) -> None:
+        """:meth:`_store_outputs` for the outputs as a list of floats in output order."""
+        if math.isfinite(sum(values)):
+            self._values.update(zip(self._output_names, values, strict=True))
+            return
+        self._store_outputs(dict(zip(self._output_names, values, strict=True)), t)
 
     def terminate(self) -> None:
         """End the run (the model's :meth:`_end` first); only reset or free may follow."""
@@ -489,6 +513,7 @@ class GuardedSlave:
                 # a fresh (or reset, or differently parametrised) instance: build the model
                 # with the saved parameters first, then overwrite its state
                 self._start(started_with, float(a["time"]))
+                self._vector_step = self._output_order() == self._output_names
                 self._started_with = dict(started_with)
             if started_with is not None:
                 self._load_model(state.model)

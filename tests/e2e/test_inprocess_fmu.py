@@ -27,7 +27,17 @@ _NO_PLOTS = ["plots.enabled=false", "plots.replay=false", "plots.animation=false
              "plots.fft.enabled=false"]
 
 
-def _run(scenario_file: str, out: Path, in_process: bool, stop: float) -> FmuComponent:
+def _set_fast_access(on: bool) -> None:
+    import sys
+
+    fmu_module.FAST_ACCESS = on
+    for name, module in list(sys.modules.items()):  # the FMU's own copy of the guard too
+        if name.endswith("fmi_support.guard"):
+            module.FAST_ACCESS = on  # type: ignore[attr-defined]
+
+
+def _run(scenario_file: str, out: Path, in_process: bool, stop: float,
+         fast: bool = True) -> FmuComponent:
     made: list[FmuComponent] = []
 
     def vehicle(scenario, out_dir):
@@ -38,10 +48,12 @@ def _run(scenario_file: str, out: Path, in_process: bool, stop: float) -> FmuCom
     scenario = load_scenario(SCENARIOS / scenario_file,
                              overrides=[f"master.stop_time={stop}", *_NO_PLOTS])
     fmu_module.IN_PROCESS = in_process
+    _set_fast_access(fast)
     try:
         summary = run_module.run(scenario, out, progress=False, vehicle_factory=vehicle)
     finally:
         fmu_module.IN_PROCESS = True
+        _set_fast_access(True)
     assert summary.completed
     return made[0]
 
@@ -49,8 +61,10 @@ def _run(scenario_file: str, out: Path, in_process: bool, stop: float) -> FmuCom
 @pytest.mark.parametrize(("scenario_file", "stop"), [("ditch_superelement.toml", 0.3),
                                                       ("ditch_detailed.toml", 0.02)])
 def test_in_process_results_file_equals_the_standard_path(tmp_path, scenario_file, stop):
+    """In process with every fast path (the slave's vector step among them) against the
+    shared library with none: the same results file, byte for byte."""
     fast = _run(scenario_file, tmp_path / "in_process", True, stop)
-    standard = _run(scenario_file, tmp_path / "standard", False, stop)
+    standard = _run(scenario_file, tmp_path / "standard", False, stop, fast=False)
     assert fast.in_process and not standard.in_process
     a = (tmp_path / "in_process" / "results.csv").read_bytes()
     b = (tmp_path / "standard" / "results.csv").read_bytes()

@@ -333,6 +333,12 @@ class DetailedVehicle:
         StepError
             Non-finite input or dt, or divergence (naming the time and the cause).
         """
+        return dict(zip(self.output_names, self.step_values(dt, inputs).tolist(), strict=True))
+
+    def step_values(self, dt: float, inputs: Mapping[str, float]) -> np.ndarray:
+        """:meth:`step`, the outputs as one vector in ``output_names`` order: for a host that
+        keeps them as a vector (the model keeps the array as its last outputs: do not modify
+        it)."""
         check_step(dt, self.time)
         values = self._hold.update(inputs, self.time)
         c = self.index.chassis
@@ -347,7 +353,7 @@ class DetailedVehicle:
                 raise StepError(self.time, f"non-finite outputs {bad}")
         self._last = vals
         self._last_diag = self.work.diag.copy()
-        return dict(zip(self.output_names, vals.tolist(), strict=True))
+        return vals
 
     def _compute_outputs(self, vz0: float, dt: float,
                          start: tuple[np.ndarray, float] | None = None) -> np.ndarray:

@@ -158,6 +158,18 @@ class TrackedVehicle(GuardedSlave):
         self._record()
         return out
 
+    def _output_order(self) -> tuple[str, ...] | None:
+        """The model's output vector's names when it offers one (``step_values``)."""
+        vehicle = getattr(self, "_vehicle", None)
+        if vehicle is None or not hasattr(vehicle, "step_values"):
+            return None
+        return tuple(vehicle.output_names)
+
+    def _step_values(self, t: float, dt: float, inputs: Mapping[str, float]) -> Any:
+        out = self._vehicle.step_values(dt, inputs)
+        self._record()
+        return out
+
     def _end(self) -> None:
         """Write the ground state where ``ground_state_output`` says (multi-pass, convoys)."""
         target = self._values["ground_state_output"]

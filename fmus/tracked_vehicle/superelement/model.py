@@ -262,6 +262,8 @@ class SuperelementVehicle:
         self._out = np.zeros(len(self.output_names))
         self._out[self._mass_slot] = self._vehicle_mass
         self._constant_outputs = self._model_ports_constant()
+        self._constant_tail = (None if self._constant_outputs is None else np.array(
+            [self._constant_outputs[k] for k in self.output_names[len(self._kernel_names):]]))
         self._time = 0.0
         self._x = self._initial_state(tuple(options.initial_position), options.initial_yaw)
         self._diag = np.zeros(K.n_diagnostics(self._n_arms, N_SIDES * data.n_rollers))
@@ -866,6 +868,26 @@ class SuperelementVehicle:
         self._advance(self._x, n, dt / n, values)
         self._time += dt
         return self.outputs()
+
+    def step_values(self, dt: float, inputs: Mapping[str, float]) -> np.ndarray:
+        """:meth:`step`, the outputs as one vector in ``output_names`` order (a new array;
+        the same values as the dict, tested): for a host that keeps them as a vector."""
+        check_step(dt, self._time)
+        values = self._hold.update(inputs, self._time)
+        n = max(1, math.ceil(dt / self.internal_step - 1e-9))
+        self._advance(self._x, n, dt / n, values)
+        self._time += dt
+        K.output_values(self._x, self._diag, self._model.pitch_radius,
+                        self._hull_offset,
+                        self._track_centre_y, SLIP_SPEED_FLOOR, self._out, self._n_arms)
+        if self._constant_outputs is None:
+            self._write_rut(self._out)
+            return self._out.copy()
+        # the model's ports are constants: those of the dict, after the kernel's
+        out = self._out.copy()
+        n_kernel = len(self._kernel_names)
+        out[n_kernel:] = self._constant_tail
+        return out
 
     def outputs(self) -> dict[str, float]:
         """Current values of every output port (SI units, see ``ports.py``)."""
