@@ -135,15 +135,30 @@ sys.exit(3 if pending else 0)
 """
 
 
+def _helper_python() -> str | None:
+    """The interpreter to start the helper with: this process's, when it is a Python
+    executable (a host that embeds Python, a GUI or an FMU importer, may have its own program
+    as ``sys.executable``: then no helper, rows are formatted here)."""
+    import os
+    import sys
+
+    exe = sys.executable
+    if exe and os.path.isfile(exe) and os.path.basename(exe).lower().startswith("python"):
+        return exe
+    return None
+
+
 class _RowHelper:
     """The helper process that formats rows: raw doubles in, CSV lines appended to ``path``."""
 
     def __init__(self, path: Path, width: int) -> None:
         import subprocess
-        import sys
 
+        python = _helper_python()
+        if python is None:
+            raise OSError("no Python interpreter to start the results helper with")
         self.proc = subprocess.Popen(
-            [sys.executable, "-I", "-S", "-c", _HELPER, str(path), str(width)],
+            [python, "-I", "-S", "-c", _HELPER, str(path), str(width)],
             stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
             start_new_session=True)
         assert self.proc.stdin is not None

@@ -138,3 +138,20 @@ def test_rows_formatted_by_the_helper_process_equal_those_formatted_here(
     assert files["here"].count(b"\n") == 1 + -(-len(rows) // every) + (
         (len(rows) - 1) % every != 0)
     assert files["helper"] == files["here"]
+
+
+def test_without_a_python_executable_rows_are_formatted_here(tmp_path, monkeypatch):
+    """A host whose ``sys.executable`` is not a Python (an embedding program) starts no
+    helper; the file is the same."""
+    import sys
+
+    monkeypatch.setattr(observers, "BACKGROUND_AFTER", 0)
+    monkeypatch.setattr(sys, "executable", "/usr/bin/env")
+    writer = CsvWriter(tmp_path / "results.csv")
+    writer.start(["a"], ["m"], 0.0)
+    for k in range(300):
+        writer.record(k * 0.1, np.array([k / 3.0]))
+    assert writer._helper is None
+    writer.finish(None)
+    lines = (tmp_path / "results.csv").read_text().splitlines()
+    assert len(lines) == 301 and lines[2] == f"{0.1!r},{1 / 3.0!r}"
