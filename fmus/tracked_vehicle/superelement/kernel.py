@@ -206,6 +206,9 @@ class TreeModel(NamedTuple):
     ``belt_kind`` (2, m) 0 sprocket, 1 idler, 2 road wheel, 3 support roller, with
     ``belt_ref`` (2, m) its arm or its row of ``roller_hubs`` (2·r, 3) (hull-fixed roller
     centres [m]); ``belt_radius_roller`` the belt's radius over a roller [m].
+
+    Laid links (:func:`laid_link_bearing`): ``laid_link_length`` the length of the link the
+    belt lays on a step edge, the track pitch [m].
     """
 
     mass: float
@@ -263,6 +266,7 @@ class TreeModel(NamedTuple):
     belt_ref: np.ndarray
     roller_hubs: np.ndarray
     belt_radius_roller: float
+    laid_link_length: float
 
 
 # The parameters cross into compiled code packed in two flat arrays (pack_model): numba
@@ -385,7 +389,7 @@ def _unpack_model_at(pf, pi):
     belt_kind, i = _cut(pi, i, 2 * m)
     belt_ref, i = _cut(pi, i, 2 * m)
     roller_hubs, f = _cut(pf, f, 3 * r)
-    belt_radius_roller = pf[f]
+    belt_radius_roller, laid_link_length = pf[f], pf[f + 1]
     model = TreeModel(
         mass, inertia, gravity, hitch, pitch_radius, drive_inertia, hubs.reshape((2, 2, 3)),
         belt_radius_sprocket, belt_radius_wheel, belt_radius_idler, belt_tension0,
@@ -399,8 +403,9 @@ def _unpack_model_at(pf, pi):
         gp_carrier.reshape((p, 2)), gp_weight.reshape((p, 2)), gp_offset.reshape((p, 2, 3)),
         gp_contact_distance, gp_area, gp_via_belt, gp_entry, gp_relief, end_arm, end_sign,
         end_sprocket.reshape((2, 3)), end_wheel.reshape((2, 3)), belt_kind.reshape((2, m)),
-        belt_ref.reshape((2, m)), roller_hubs.reshape((r, 3)), belt_radius_roller)
-    return model, f + 1, i
+        belt_ref.reshape((2, m)), roller_hubs.reshape((r, 3)), belt_radius_roller,
+        laid_link_length)
+    return model, f + 2, i
 
 
 @njit(cache=True)
@@ -580,10 +585,27 @@ def d_path(n, r):
     return 18 + n + r
 
 
+@njit(cache=True)
+def d_laid(n, r, p):
+    """Offset of the laid links (``LAID_SLOTS`` a side) for ``n`` arms, ``r`` rollers and
+    ``p`` ground points."""
+    return d_path(n, r) + p + 2
+
+
+# A laid link's slots (kept across steps, in the state image with the diagnostics): laid (1)
+# or not (0); its centre (x, y) and the height of its face z, world [m]; the heading (x, y)
+# it was laid along; the sum of the depths of the points on it last step and this step [m];
+# this step's least distance ahead of its centre of the side's wheel and run points [m];
+# and the slope of the belt behind it, from the floor up to its rear end [-].
+(LAID_ON, LAID_X, LAID_Y, LAID_Z, LAID_HX, LAID_HY, LAID_DEPTH_LAST, LAID_DEPTH,
+ LAID_BEHIND, LAID_SLOPE) = range(10)
+LAID_SLOTS = 10
+
+
 def n_diagnostics(n_arms: int = N_ARMS, n_rollers_total: int = 0, n_points: int = 0) -> int:
     """Length of the diagnostics vector for ``n_arms``, ``n_rollers_total`` (both sides) and
     ``n_points`` ground points."""
-    return d_roller_load(n_arms) + n_rollers_total + n_points + 2
+    return d_roller_load(n_arms) + n_rollers_total + n_points + 2 + 2 * LAID_SLOTS
 
 
 # those of the built-in vehicle (five stations a side, no rollers)
@@ -607,6 +629,10 @@ RESISTANCE_V_EPS = 0.05  # speed over which a resistance's direction turns at st
 # lying on the ground face (above): cos 30° to cos 15°; on level ground a chord tilts by the
 # arms' different deflections, a few degrees, and keeps the ground's frame
 EDGE_FACING = (0.866, 0.966)
+# A face rising ahead (its normal's share along the heading below -sin 30°) on which the belt
+# lays a link (laid_link_lay); an unreachable distance for the laid links' least one [m].
+LAID_FACE = -0.5
+NO_CONTACT_FAR = 1.0e3
 STRING_TOLERANCE = 2.0**-40  # a string point's soil depth to this share of its bracket
 STRING_ITERATIONS = 40  # at most (false position; bisection needed all 40)
 
@@ -1526,6 +1552,18 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     end_depth, end_ray = scratch.end_depth, scratch.end_ray
     end_depth[:] = 0.0
     w_lever, w_rate = spans.w_lever, spans.w_rate
+    # the laid links (laid_link_bearing): last step's count of the points on each
+    dl = d_laid(n, model.roller_hubs.shape[0], side.shape[0])
+    p_link = model.laid_link_length
+    hn_ = math.sqrt(ex[0] * ex[0] + ex[1] * ex[1])
+    hx_, hy_ = ex[0] / hn_, ex[1] / hn_  # the heading in the ground plane
+    front_x = front_y = front_z = 0.0  # the run's first point going forward, a side
+    front_x1 = front_y1 = front_z1 = 0.0
+    for s_ in range(2):
+        la = dl + LAID_SLOTS * s_
+        D[la + LAID_DEPTH_LAST] = D[la + LAID_DEPTH]
+        D[la + LAID_DEPTH] = 0.0
+        D[la + LAID_BEHIND] = NO_CONTACT_FAR
     for k in range(side.shape[0]):
         s = side[k]
         area = point_area[k]
@@ -1607,11 +1645,45 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         delta = hit[0] * facing
         if facing < FACING_MIN:  # a face turned away from the surface cannot press it
             delta = -1.0
+        gpx, gpy = hit[1], hit[2]  # where the point presses the soil
+        if run_entry[k] > 0.0:
+            if s == 0:
+                front_x, front_y, front_z = px, py, pz
+            else:
+                front_x1, front_y1, front_z1 = px, py, pz
+        la = dl + LAID_SLOTS * s
+        on_link = False
+        if D[la + LAID_ON] > 0.0:
+            # A link laid on an edge lies there, fixed in the world, until the run has passed
+            # it: a point over it and below its face bears on it, and it on the soil under it
+            # over its whole face (shared by the points on it). It bridges the edge.
+            u_link = ((px - D[la + LAID_X]) * D[la + LAID_HX]
+                      + (py - D[la + LAID_Y]) * D[la + LAID_HY])
+            if carrier[k, 0] >= 0 and carrier[k, 1] >= 0:  # the run and the wheels
+                D[la + LAID_BEHIND] = min(D[la + LAID_BEHIND], u_link)
+            # behind it, the belt that laid it, from the floor up to its rear end
+            z_link = D[la + LAID_Z] + min(u_link + 0.5 * p_link, 0.0) * D[la + LAID_SLOPE]
+            if u_link <= 0.5 * p_link and pz < z_link:
+                on_link = True
+                gpx, gpy = D[la + LAID_X], D[la + LAID_Y]
+                # the face's normal: up on the link, up and back on the belt behind it
+                slope = D[la + LAID_SLOPE] if u_link < -0.5 * p_link else 0.0
+                nz = 1.0 / math.sqrt(1.0 + slope * slope)
+                nx, ny = -slope * nz * D[la + LAID_HX], -slope * nz * D[la + LAID_HY]
+                facing = 1.0
+                delta = (z_link - pz) * nz
         rut = 0.0
         depth_prev = 0.0
         if remember:
-            rut, depth_prev = read_near(keys, slots, cells, inv_cell, hit[1], hit[2], tile)
-        if relief[k] and not remember and delta > 0.0:
+            rut, depth_prev = read_near(keys, slots, cells, inv_cell, gpx, gpy, tile)
+        if on_link and delta > rut:
+            # The link is rigid: it sinks as deep as the deepest point on it presses, and its
+            # face carries the load. Shared in proportion to the depth below the soil under
+            # it (last step's sum): one point bearing takes the whole face, n at one depth
+            # 1/n each.
+            area = p_link * b * (delta - rut) / max(D[la + LAID_DEPTH_LAST], delta - rut)
+            D[la + LAID_DEPTH] += delta - rut
+        if relief[k] and not remember and delta > 0.0 and not on_link:
             # Without the ground memory the run's entry compaction resistance stands for the
             # soil pressed down ahead of (behind) the end wheel to the run's sinkage under it:
             # the span and the wrap press only what lies deeper (a wall, a step), not the
@@ -1627,6 +1699,12 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             if end_depth[c] < 0.0:
                 end_depth[c] = _end_wheel_depth(end_ray, c, kind, tparams, grid, gmeta)
             delta -= end_depth[c]
+        if (not on_link and D[la + LAID_ON] == 0.0 and delta > rut
+                and nx * hx_ + ny * hy_ < LAID_FACE):
+            fx_, fy_, fz_ = (front_x, front_y, front_z) if s == 0 else (front_x1, front_y1,
+                                                                       front_z1)
+            laid_link_lay(D, la, gpx, gpy, hit[3], hx_, hy_, fx_, fy_, fz_, p_link, kind,
+                          tparams, grid, gmeta)
         if delta <= rut:  # above the (deformed) surface
             if not remember:  # the paper's reset; with memory the shear state is held
                 x[js] = 0.0
@@ -1649,7 +1727,7 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         # face meets the ground, pressure along its face normal and shear along it, as on a
         # link of the detailed model.
         fnx, fny, fnz = ux3, uy3, uz3
-        if on_run[k]:
+        if on_run[k] or on_link:  # (a laid link: facing 1, the face's normal)
             # The run between the wheels: on a face nearly parallel to the chord the belt lies
             # on the ground (it conforms to it), so the pressure acts along the surface normal
             # and the shear in the ground plane along the heading; where the surface turns
@@ -1724,9 +1802,9 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 row, b, delta, delta_dot, rut, depth_prev, j_l, j_lat, v_long, v_lat)
             if depth_new > depth_prev + MEMORY_WRITE_STEP:  # loaded deeper: a stripe across
                 hn = math.sqrt(tx * tx + ty * ty)  # the belt (the point moves over the soil)
-                write_footprint(field, hit[1], hit[2], tx / hn, ty / hn,
-                                0.5 * field.meta[M_CELL], 0.5 * b, rut_new, depth_new,
-                                0.0, 0.0, False)
+                write_footprint(field, gpx, gpy, tx / hn, ty / hn,
+                                0.5 * (p_link if on_link else field.meta[M_CELL]), 0.5 * b,
+                                rut_new, depth_new, 0.0, 0.0, False)
                 tile[0] = NO_TILE  # the write may have created tiles
             if p <= 0.0:
                 continue  # parted: the shear state is held (the soil keeps its shear)
@@ -1787,8 +1865,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                     ahead = 2.0 * field.meta[M_CELL] * (1.0 if v_run > 0.0 else -1.0)
                     hn = math.sqrt(tx * tx + ty * ty)
                     z_prev = min(read_near(keys, slots, cells, inv_cell,
-                                           hit[1] + ahead * tx / hn,
-                                           hit[2] + ahead * ty / hn, tile)[1], delta)
+                                           gpx + ahead * tx / hn,
+                                           gpy + ahead * ty / hn, tile)[1], delta)
                 r_c = b * k_soil * (delta ** (n_exp + 1.0) - z_prev ** (n_exp + 1.0)) \
                     / (n_exp + 1.0)
                 f_comp = -r_c * math.tanh(v_run / RESISTANCE_V_EPS)
@@ -1924,6 +2002,42 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         D[dmoment] += qy * gz - qz * gy
         D[dmoment + 1] += qz * gx - qx * gz
         D[dmoment + 2] += qx * gy - qy * gx
+    for s_ in range(2):  # a link is taken up when the last wheel has passed it
+        la = dl + LAID_SLOTS * s_
+        if D[la + LAID_ON] > 0.0 and D[la + LAID_BEHIND] > 0.5 * p_link:
+            D[la + LAID_ON] = 0.0
+
+
+@njit(cache=True, _nrt=False)
+def laid_link_lay(D, la, gx, gy, gz, hx, hy, fx, fy, fz, p_link, kind, params, grid,
+                  grid_meta):
+    """Lay a link on the edge a point of the belt meets (slots ``la`` of ``D``, see
+    :data:`LAID_SLOTS`): centred where the point meets the rising face (g, world [m]), along
+    the heading (hx, hy), its face at the height of the ground just beyond the face (a ray
+    straight up from a quarter link ahead of g, from half a link below it).
+
+    The detailed chain lays a link on the edge as the span ahead of the first wheel wraps
+    it; the link stays there, fixed in the world (the lower run does not slip), while the
+    wheels roll over it, and it spreads their load over its face and bridges the edge. The
+    super-element's points move with the wheels and met the wall face 15-17 cm down, cutting
+    the edge to 18-21 cm where the detailed chain's link sank 11 cm.
+    """
+    qx, qy, qz = gx + 0.25 * p_link * hx, gy + 0.25 * p_link * hy, gz - 0.5 * p_link
+    up = ray_to_surface(qx, qy, qz, 0.0, 0.0, 1.0, kind, params, grid, grid_meta)
+    if not up[0] > 0.0 or up[0] > 10.0 * p_link:
+        return  # no ground above: not an edge to lay a link on
+    D[la + LAID_ON] = 1.0
+    D[la + LAID_X] = gx
+    D[la + LAID_Y] = gy
+    D[la + LAID_Z] = qz + up[0]
+    D[la + LAID_HX] = hx
+    D[la + LAID_HY] = hy
+    D[la + LAID_DEPTH_LAST] = 0.0
+    D[la + LAID_DEPTH] = 0.0
+    # the belt behind it runs straight down to the run's first point (f: under the first
+    # wheel), as it lies when the link is laid
+    run = (gx - fx) * hx + (gy - fy) * hy - 0.5 * p_link
+    D[la + LAID_SLOPE] = max(D[la + LAID_Z] - fz, 0.0) / run if run > 0.0 else 0.0
 
 
 @njit(cache=True, inline="always")

@@ -353,6 +353,7 @@ class SuperelementVehicle:
             damper_force=np.array(dp.force, dtype=np.float64),
             roller_hubs=np.ascontiguousarray(roller_hubs.reshape(-1, 3)),
             belt_radius_roller=float(g.roller_pin_radius),
+            laid_link_length=float(data.track.pitch),
             **belt, **arms, **points)
         self._hull_offset = -shift
         self._display = DisplayGeometry.build(data, shift, arms["arm_pivot"],
