@@ -415,3 +415,48 @@ def test_a_parameters_file_asking_for_too_many_ground_points_is_refused(tmp_path
     with pytest.raises(ParameterError,
                        match=rf"points_per_wheel_arc.*at most {MAX_POINTS_PER_SPAN}"):
         load_superelement_parameters(bad)
+
+
+def test_a_link_laid_on_a_rising_edge_lies_on_the_bank_with_the_belt_behind_down_to_the_run():
+    """laid_link_lay on the far wall of a vertical-walled ditch (0.2 m deep): the link is
+    centred where the point met the face, its face at the bank's height (0), and the belt
+    behind it falls from its rear end to the run's first point."""
+    from fmus.tracked_vehicle.terrain import ditch
+    args = ditch(start=6.0, length=5.0, depth=0.2, ramp=0.0).kernel_args()
+    p = 0.1524
+    D = np.zeros(K.LAID_SLOTS)
+    K.laid_link_lay(D, 0, 11.0, 1.0, -0.1, 1.0, 0.0, 10.4, 1.0, -0.22, p, *args)
+    assert D[K.LAID_ON] == 1.0
+    assert (D[K.LAID_X], D[K.LAID_Y]) == (11.0, 1.0)
+    assert D[K.LAID_Z] == pytest.approx(0.0, abs=1e-9)
+    assert (D[K.LAID_HX], D[K.LAID_HY]) == (1.0, 0.0)
+    assert D[K.LAID_SLOPE] == pytest.approx(0.22 / (0.6 - 0.5 * p), rel=1e-9)
+
+
+def test_the_belt_lays_a_link_on_the_far_wall_only_and_takes_it_up_behind_the_last_wheel():
+    """Over a short ditch at 5 m/s: no link laid at the near edge (a face falling ahead), one a
+    side on the far wall's edge, and taken up once the rear wheel has passed it; in the state
+    image with the diagnostics."""
+    from fmus.tracked_vehicle.terrain import ditch
+    veh = create_vehicle(VehicleOptions(fidelity="superelement", soil="lete_sand",
+                                        initial_speed=5.0,
+                                        terrain=ditch(start=2.5, length=1.5, depth=0.2,
+                                                      ramp=0.0)))
+    n = veh._n_arms
+    dl = K.d_laid(n, veh._model.roller_hubs.shape[0], veh._model.gp_side.shape[0])
+    inputs = {"sprocket_torque_left": 2500.0, "sprocket_torque_right": 2500.0}
+    laid = []
+    for _ in range(150):
+        veh.step(0.01, inputs)
+        d = veh._diag
+        laid.append([d[dl + K.LAID_SLOTS * s + K.LAID_ON] for s in range(2)]
+                    + [d[dl + K.LAID_SLOTS * s + K.LAID_X] for s in range(2)]
+                    + [d[dl + K.LAID_SLOTS * s + K.LAID_Z] for s in range(2)])
+    laid = np.array(laid)
+    for s in range(2):
+        on = laid[:, s] > 0.0
+        assert on.any() and not on[-1]  # laid, then taken up
+        first = np.flatnonzero(on)[0]
+        assert laid[first, 2 + s] == pytest.approx(4.0, abs=0.02)  # on the far wall
+        assert laid[first, 4 + s] == pytest.approx(0.0, abs=1e-6)  # on the bank's top
+        assert np.all(laid[on, 2 + s] == laid[first, 2 + s])  # fixed in the world

@@ -949,7 +949,9 @@ class SuperelementVehicle:
 
     def get_state(self) -> StateImage:
         """A deep copy of the complete state: ``x`` (kernel layout ``kernel.X_*``),
-        ``diagnostics`` (``kernel.D_*``, of the last internal step) and the held ``inputs``."""
+        ``diagnostics`` (``kernel.D_*``, of the last internal step, and the state kept in
+        them: the strings' path lengthening, the run's ground force, the laid links) and the
+        held ``inputs``."""
         arrays = {"x": self._x, "diagnostics": self._diag, "inputs": self._hold.values}
         if self.memory is not None:  # the ground memory, as its exact bytes
             arrays["ground"] = np.frombuffer(self.memory.to_bytes(), dtype=np.uint8)
