@@ -355,6 +355,7 @@ class SuperelementVehicle:
             damper_force=np.array(dp.force, dtype=np.float64),
             roller_hubs=np.ascontiguousarray(roller_hubs.reshape(-1, 3)),
             belt_radius_roller=float(g.roller_pin_radius),
+            laid_link_length=float(data.track.pitch),
             **belt, **arms, **points)
         self._hull_offset = -shift
         self._display = DisplayGeometry.build(data, shift, arms["arm_pivot"],
@@ -948,7 +949,9 @@ class SuperelementVehicle:
 
     def get_state(self) -> StateImage:
         """A deep copy of the complete state: ``x`` (kernel layout ``kernel.X_*``),
-        ``diagnostics`` (``kernel.D_*``, of the last internal step) and the held ``inputs``."""
+        ``diagnostics`` (``kernel.D_*``, of the last internal step, and the state kept in
+        them: the strings' path lengthening, the run's ground force, the laid links) and the
+        held ``inputs``."""
         arrays = {"x": self._x, "diagnostics": self._diag, "inputs": self._hold.values}
         if self.memory is not None:  # the ground memory, as its exact bytes
             arrays["ground"] = np.frombuffer(self.memory.to_bytes(), dtype=np.uint8)
