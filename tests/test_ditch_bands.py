@@ -35,11 +35,6 @@ def test_equal_records_meet_it_and_a_factor_three_band_does_not():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="issue 15 item 3 open: measured 2026-12-22 on the "
-                   "merged head (belt tension at the walls), 12 of 13 bands within 2x (out: "
-                   "2.5 Hz 0.41x: the detailed hull hops as its rear arm is driven onto the "
-                   "jounce stop climbing out, the super-element's only reaches the stop's angle); "
-                   "peak 0.997x (met)")
 def test_shipped_ditch_scenarios_meet_the_must_show(tmp_path):
     """Both shipped ditch scenarios run as the user runs them (~20 min of the detailed
     model on a loaded 2-core machine): every 1/3-octave band up to 20 Hz of the
