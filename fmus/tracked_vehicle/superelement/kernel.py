@@ -1537,16 +1537,7 @@ def _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut, de
             return delta
         if g == 0.0:
             break
-        if g > 0.0:
-            hi, g_hi = d, g
-            if last == 1:
-                g_lo *= 0.5
-            last = 1
-        else:
-            lo, g_lo = d, g
-            if last == -1:
-                g_hi *= 0.5
-            last = -1
+        lo, g_lo, hi, g_hi, last = _illinois_bracket(d, g, lo, g_lo, hi, g_hi, last)
         d_new = d - g / slope if slope > 0.0 else hi
         step = abs(d_new - d)
         if step <= tol:  # converged (a step within the tolerance may round onto an end)
@@ -1569,6 +1560,21 @@ def _string_newton(remember, row, b, delta, delta_dot, base, rate_slope, rut, de
 
 
 @njit(cache=True, inline="always")
+def _illinois_bracket(d, g, lo, g_lo, hi, g_hi, last):
+    """The bracket [lo, hi] of a root with their balances after the balance g at d: d
+    replaces the end of g's sign, and the end that stays a second time has its balance
+    halved (the Illinois modification of false position). ``last``: +1 if hi moved last,
+    -1 if lo did, 0 at the start; returned updated."""
+    if g > 0.0:
+        if last == 1:
+            g_lo *= 0.5
+        return lo, g_lo, d, g, 1
+    if last == -1:
+        g_hi *= 0.5
+    return d, g, hi, g_hi, -1
+
+
+@njit(cache=True, inline="always")
 def _string_false_position(remember, row, b, delta, delta_dot, base, rate_slope, rut,
                            depth_prev, area, k_string, k_taut, facing, lo, g_lo):
     """A root of the string balance (:func:`string_depth`) by false position with the
@@ -1588,16 +1594,7 @@ def _string_false_position(remember, row, b, delta, delta_dot, base, rate_slope,
         d = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
         g = _string_balance(remember, row, b, d, delta, delta_dot, base, rate_slope, rut,
                             depth_prev, area, k_string, k_taut, facing)[0]
-        if g > 0.0:
-            hi, g_hi = d, g
-            if last == 1:
-                g_lo *= 0.5
-            last = 1
-        else:
-            lo, g_lo = d, g
-            if last == -1:
-                g_hi *= 0.5
-            last = -1
+        lo, g_lo, hi, g_hi, last = _illinois_bracket(d, g, lo, g_lo, hi, g_hi, last)
         if g == 0.0 or abs(d - d_prev) <= tol or hi - lo <= tol:
             break
     return d
