@@ -43,11 +43,15 @@ def main() -> None:
     opts = ap.parse_args()
     sys.path.insert(0, str(ROOT))
     from cosim.export.powertrain_fmu import build_powertrain_fmu
+    from cosim.sprocket import vehicle_sprocket_radius
     from fmus.tracked_vehicle.fmu import build_fmu
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        cases = [("PowertrainM113", build_powertrain_fmu("m113", tmp), {})]
+        # the power train's final drive is chosen for the sprocket it drives: a host tells it
+        # the radius, here the built-in M113's
+        cases = [("PowertrainM113", build_powertrain_fmu("m113", tmp),
+                  {"sprocket_radius": vehicle_sprocket_radius("")})]
         if not opts.skip_vehicle:
             vehicle = build_fmu(tmp)
             for fid in ("detailed", "superelement"):
