@@ -652,7 +652,7 @@ class _VrBuffers:
     def bind(self, fmu: FMU2Slave) -> None:
         self._fmu = fmu
         self._direct = None
-        self._py: tuple[Any, list[int]] | None = None
+        self._py = None
         if getattr(fmu, "in_process", False):  # one of ours, in process: Python lists
             self._py_groups = [(kind, idx, [int(v) for v in vrs], view)
                                for kind, idx, vrs, _, view in self.groups]

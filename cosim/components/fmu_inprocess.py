@@ -144,7 +144,7 @@ class InProcessFmu:
         return status
 
     def _call(self, function: str, method: Callable[..., Any], *args: Any) -> Any:
-        """Call a slave method under the shim's rules; returns (result, status)."""
+        """Call a slave method under the shim's rules; returns its result."""
         if self.fatal:
             self._receive(_FATAL, "logStatusFatal",
                           "call refused: the instance had a fatal error; free it")
@@ -216,47 +216,33 @@ class InProcessFmu:
         return _ERROR
 
     # -- values -----------------------------------------------------------------------
+    def _get(self, function: str, method: Callable[..., Any], vrs: list[int]) -> list[Any]:
+        values = self._call(function, method, vrs)
+        if self.slave.log_queue:
+            self._finish(function, _OK)
+        return values
+
+    def _set(self, function: str, method: Callable[..., Any], vrs: list[int],
+             values: list[Any]) -> None:
+        self._call(function, method, vrs, values)
+        if self.slave.log_queue:
+            self._finish(function, _OK)
+
     def get_list(self, kind: str, vrs: list[int]) -> list[Any]:
         """The slave's values of ``vrs`` (``kind``: Real, Integer, Boolean, String)."""
-        method = getattr(self.slave, f"get_{kind.lower()}")
-        values = self._call(f"fmi2Get{kind}", method, vrs)
-        if self.slave.log_queue:
-            self._finish(f"fmi2Get{kind}", _OK)
-        return values
+        return self._get(f"fmi2Get{kind}", getattr(self.slave, f"get_{kind.lower()}"), vrs)
 
     def set_list(self, kind: str, vrs: list[int], values: list[Any]) -> None:
         """Set ``vrs`` to ``values`` in the slave."""
-        method = getattr(self.slave, f"set_{kind.lower()}")
-        self._call(f"fmi2Set{kind}", method, vrs, values)
-        if self.slave.log_queue:
-            self._finish(f"fmi2Set{kind}", _OK)
+        self._set(f"fmi2Set{kind}", getattr(self.slave, f"set_{kind.lower()}"), vrs, values)
 
     def get_real_list(self, vrs: list[int]) -> list[float]:
-        """Real values of ``vrs`` (the per-step read: one Python call)."""
-        slave = self.slave
-        if self.fatal:
-            return self.get_list("Real", vrs)
-        try:
-            values = slave.get_real(vrs)
-        except Exception:
-            return self.get_list("Real", vrs)  # the guarded route reports it
-        if slave.log_queue:
-            self._finish("fmi2GetReal", _OK)
-        return values
+        """Real values of ``vrs`` (the per-step read: its method known, not looked up)."""
+        return self._get("fmi2GetReal", self.slave.get_real, vrs)
 
     def set_real_list(self, vrs: list[int], values: list[float]) -> None:
-        """Set Real ``vrs`` (the per-step write: one Python call)."""
-        slave = self.slave
-        if self.fatal:
-            self.set_list("Real", vrs, values)
-            return
-        try:
-            slave.set_real(vrs, values)
-        except Exception as exc:
-            self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
-            self._finish("fmi2SetReal", _FATAL)
-        if slave.log_queue:
-            self._finish("fmi2SetReal", _OK)
+        """Set Real ``vrs`` (the per-step write: its method known, not looked up)."""
+        self._set("fmi2SetReal", self.slave.set_real, vrs, values)
 
     def setReal(self, vrs: Sequence[int], values: Sequence[float]) -> None:
         """fmpy's ``setReal``."""

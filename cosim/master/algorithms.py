@@ -274,7 +274,7 @@ class MacroStepper:
         self._coupling = wiring.coupling_slots
         self._continuous = np.flatnonzero(wiring.continuous)
         self.gauss_seidel = algorithm.scheme == "gauss-seidel"
-        #: One pass per step with the inputs held: :meth:`step` takes :meth:`_pass_held`.
+        #: One pass per step with the inputs held: :meth:`step` takes the short way.
         self._plain = (algorithm.extrapolation != 1 and algorithm.iteration is None
                        and algorithm.adaptive is None)
         #: Per component in stepping order: index, component, input sources, output slice,
@@ -358,7 +358,7 @@ class MacroStepper:
         """
         alg = self.algorithm
         if self._plain:  # one pass, inputs held: the common case, without the general path's
-            new = self._pass_held(t, h, y0)  # masks and branches (the same operations)
+            new = self._pass(t, h, t, y0, y0)  # prediction, iteration and error estimate
             self.refresh(new, t + h)
             return StepOutcome(outputs=new, error=0.0, iterations=1, converged=True, order=0)
         order = 1 if alg.extrapolation == 1 and y_prev is not None else 0
@@ -396,23 +396,6 @@ class MacroStepper:
             converged=converged,
             order=order,
         )
-
-    def _pass_held(self, t: float, h: float, y0: np.ndarray) -> np.ndarray:
-        """:meth:`_pass` for inputs held over the step (no extrapolation, no derivatives)
-        and ``guess`` = ``y0``: the same calls with the same values."""
-        new = y0.copy()
-        source = new if self.gauss_seidel else y0
-        clock, perf = self._clock, time.perf_counter
-        for ci, comp, idx, sl, overrides, _, _ in self._plan:
-            u = source[idx]
-            for k, track in overrides:
-                u[k] = track.value(t, u[k])
-            t0 = perf()
-            comp.set_inputs(u)
-            comp.do_step(t, h)
-            new[sl] = comp.get_outputs()
-            clock[ci] += perf() - t0
-        return new
 
     def _pass(self, t: float, h: float, t_in: float, y0: np.ndarray,
               guess: np.ndarray) -> np.ndarray:

@@ -277,7 +277,7 @@ class CsvWriter:
         if (self._in_block == self._block.shape[0]
                 or time.perf_counter() - self._flushed >= FLUSH_INTERVAL
                 or (self._helper is None and BACKGROUND and self._formatted >= BACKGROUND_AFTER
-                    and self._helper_failed is False)):
+                    and not self._helper_failed)):
             self._flush()
 
     def _flush(self, start_helper: bool = True) -> None:

@@ -156,9 +156,7 @@ def pressure_slope(row, width_b, delta, delta_dot, rate_slope, z_max):
     else:
         k = row[F_K_C] / width_b + row[F_K_PHI]
         if code == LAW_REPETITIVE and delta < z_max:
-            p_u, k_u = unloading_line(row, k, z_max)
-            p_static = max(p_u - k_u * (z_max - delta), 0.0)
-            s_static = k_u if p_static > 0.0 else 0.0
+            p_static, s_static = reloading_pressure(row, k, z_max, delta)
         else:
             p_static, s_static = virgin_pressure_slope(row, k, delta)
         p = p_static + row[F_DAMPING] * delta_dot
@@ -296,6 +294,16 @@ def unloading_line(row, k, z_max):
 
 
 @njit(cache=True, inline="always")
+def reloading_pressure(row, k, z_max, delta):
+    """Static pressure on Wong's unloading–reloading line (:func:`unloading_line`) at a
+    sinkage Δ below the largest z_max [Pa] (≥ 0), and its slope dp/dΔ [Pa/m] (k_u where the
+    pressure is positive, 0 below the rut)."""
+    p_u, k_u = unloading_line(row, k, z_max)
+    p = max(p_u - k_u * (z_max - delta), 0.0)
+    return p, (k_u if p > 0.0 else 0.0)
+
+
+@njit(cache=True, inline="always")
 def repetitive_stresses(row, width_b, delta, delta_dot, j_long, j_lat, v_long, v_lat, z_max):
     """Wong's unloading/reloading law on the Bekker virgin curve, with viscous term."""
     if delta <= 0.0:
@@ -305,8 +313,7 @@ def repetitive_stresses(row, width_b, delta, delta_dot, j_long, j_lat, v_long, v
         p_static = virgin_pressure(row, k, delta)
         z_keep = delta
     else:
-        p_u, k_u = unloading_line(row, k, z_max)
-        p_static = max(p_u - k_u * (z_max - delta), 0.0)
+        p_static = reloading_pressure(row, k, z_max, delta)[0]
         z_keep = z_max
     p = p_static + row[F_DAMPING] * delta_dot
     if p <= 0.0:

@@ -61,6 +61,7 @@ from .laws import (
     firm_stresses,
     janosi_shear,
     pressure_slope,
+    reloading_pressure,
     unloading_line,
     unloading_slope,
     virgin_pressure,
@@ -116,8 +117,7 @@ def memory_pressure(row, width_b, depth, depth_rate, rut, depth_max):
         depth_max = depth
         rut = max(rut, depth - p_static / unloading_slope(row, p_static, depth))
     else:
-        p_u, k_u = unloading_line(row, k, depth_max)
-        p_static = max(p_u - k_u * (depth_max - depth), 0.0)
+        p_static = reloading_pressure(row, k, depth_max, depth)[0]
     p = p_static + row[F_DAMPING] * depth_rate
     return max(p, 0.0), depth_max, rut
 
@@ -157,9 +157,7 @@ def memory_pressure_slope(row, width_b, depth, depth_rate, rate_slope, rut, dept
     if depth >= depth_max:
         p_static, s_static = virgin_pressure_slope(row, k, depth)
     else:
-        p_u, k_u = unloading_line(row, k, depth_max)
-        p_static = max(p_u - k_u * (depth_max - depth), 0.0)
-        s_static = k_u if p_static > 0.0 else 0.0
+        p_static, s_static = reloading_pressure(row, k, depth_max, depth)
     p = p_static + row[F_DAMPING] * depth_rate
     if p <= 0.0:
         return 0.0, 0.0

@@ -871,24 +871,14 @@ class SuperelementVehicle:
             Values of the input ports (:data:`~fmus.tracked_vehicle.ports.INPUT_NAMES`); a
             missing one keeps its last value (:class:`~..inputs.InputHold`).
         """
-        check_step(dt, self._time)
-        values = self._hold.update(inputs, self._time)
-        n = max(1, math.ceil(dt / self.internal_step - 1e-9))
-        self._advance(self._x, n, dt / n, values)
-        self._time += dt
+        self._advance_by(dt, inputs)
         return self.outputs()
 
     def step_values(self, dt: float, inputs: Mapping[str, float]) -> np.ndarray:
         """:meth:`step`, the outputs as one vector in ``output_names`` order (a new array;
         the same values as the dict, tested): for a host that keeps them as a vector."""
-        check_step(dt, self._time)
-        values = self._hold.update(inputs, self._time)
-        n = max(1, math.ceil(dt / self.internal_step - 1e-9))
-        self._advance(self._x, n, dt / n, values)
-        self._time += dt
-        K.output_values(self._x, self._diag, self._model.pitch_radius,
-                        self._hull_offset,
-                        self._track_centre_y, SLIP_SPEED_FLOOR, self._out, self._n_arms)
+        self._advance_by(dt, inputs)
+        self._kernel_outputs()
         if self._constant_outputs is None:
             self._write_rut(self._out)
             return self._out.copy()
@@ -900,9 +890,7 @@ class SuperelementVehicle:
 
     def outputs(self) -> dict[str, float]:
         """Current values of every output port (SI units, see ``ports.py``)."""
-        K.output_values(self._x, self._diag, self._model.pitch_radius,
-                        self._hull_offset,
-                        self._track_centre_y, SLIP_SPEED_FLOOR, self._out, self._n_arms)
+        self._kernel_outputs()
         if self._constant_outputs is not None:  # the model's ports hold constants: the
             out = self._constant_outputs.copy()  # kernel's written on a copy of them
             n = len(self._kernel_names)
@@ -910,6 +898,19 @@ class SuperelementVehicle:
             return out
         self._write_rut(self._out)
         return dict(zip(self.output_names, self._out.tolist(), strict=True))
+
+    def _advance_by(self, dt: float, inputs: Mapping[str, float]) -> None:
+        """Advance by ``dt`` [s] in equal internal steps no longer than ``internal_step``."""
+        check_step(dt, self._time)
+        values = self._hold.update(inputs, self._time)
+        n = max(1, math.ceil(dt / self.internal_step - 1e-9))
+        self._advance(self._x, n, dt / n, values)
+        self._time += dt
+
+    def _kernel_outputs(self) -> None:
+        """The kernel's output ports into ``self._out``, from the state and diagnostics."""
+        K.output_values(self._x, self._diag, self._model.pitch_radius, self._hull_offset,
+                        self._track_centre_y, SLIP_SPEED_FLOOR, self._out, self._n_arms)
 
     def _model_ports_constant(self) -> dict[str, float] | None:
         """Every output port with the model's own (:data:`~.kernel.MODEL_OUTPUTS`) filled,
