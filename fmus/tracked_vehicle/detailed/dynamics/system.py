@@ -17,6 +17,7 @@ from numba import njit, types
 from numba.experimental import structref
 from numba.extending import overload
 
+from ...borrow import borrowed
 from ...rigid import apply_force, body_point, rotation_matrices, semi_implicit_euler, world_omegas
 from .contacts import sprocket_contacts, wheel_contacts
 from .elements import bushings, rsda, tsda
@@ -313,6 +314,10 @@ def advance(n_sub, h, r, q, v, w, mass, inertia, fixed, m, g, wk, inputs, rs_ext
     -------
     (status, k) : the status code (``OK`` or a divergence cause) and the sub-step reached.
     """
+    # every array as a borrowed view (no reference counting inside the loop: ~10 % of it,
+    # see ..borrow); the caller's arrays outlive this call, and no view leaves it
+    r, q, v, w, mass, inertia, fixed, m, g, wk, inputs, rs_extra, ts_extra, brake_z = borrowed(
+        (r, q, v, w, mass, inertia, fixed, m, g, wk, inputs, rs_extra, ts_extra, brake_z))
     nb = r.shape[0]
     wk.bu_acc[:] = 0.0
     wk.wh_acc[:] = 0.0
