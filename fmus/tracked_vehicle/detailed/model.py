@@ -25,6 +25,7 @@ from ..assembly import AssemblyReport, assemble
 from ..bodies import BodyArrays, BodyIndex
 from ..conventions import GRAVITY, rotation_matrix
 from ..errors import ParameterError, StepError
+from ..holder import hold
 from ..inputs import InputHold, check_step
 from ..options import VehicleOptions
 from ..ports import INPUT_NAMES, output_names, rut_slots
@@ -37,6 +38,7 @@ from ..soil.parameters import F_LAW, LAW_FIRM
 from ..state_image import StateImage
 from ..terrain import Terrain, flat
 from ..terrain.ground_memory import GroundMemory, rut_profile_behind, start_memory
+from ..terrain.rut_outputs import RUT_BAND, RUT_GAP, RUT_PROFILE_STATIONS, RUT_WIDTH_SHARE
 from ..vehicle_data import VehicleData, load_vehicle
 from .dynamics import system
 from .dynamics.ground import make_ground
@@ -56,7 +58,15 @@ from .dynamics.vehicle_elements import (
     with_brake_regularisation,
     with_friction_regularisation,
 )
-from .outputs import OutputGeometry, chassis_yaw, output_layout, output_vector
+from .outputs import (
+    OutputGeometry,
+    chassis_yaw,
+    missing_tiles_packed,
+    output_layout,
+    output_vector,
+    step_outputs,
+    step_outputs_pack,
+)
 from .track_loads import track_loads
 from .user_elements import evaluate, instantiate
 
@@ -177,6 +187,16 @@ class DetailedVehicle:
             total_mass=self.vehicle_mass)
         self._layout = output_layout(self.output_names, index, self.out_geo,
                                      emap.pins, emap.road_wheels)
+        slots = self._rut_slots
+        # the step's outputs in one compiled call (step_values): the layout held once
+        pack = step_outputs_pack(
+            self._layout, index.chassis, memory is not None,
+            (*slots.depth, slots.profile[0].start, slots.profile[1].start,
+             RUT_PROFILE_STATIONS),
+            (min(self.out_geo.idler_x, self.out_geo.sprocket_x), *self.out_geo.track_y,
+             data.track.width, RUT_GAP, RUT_BAND, RUT_WIDTH_SHARE))
+        self._r0 = pack.r0  # the chassis position at the step's start, written by the step
+        self._step_out = hold(pack)
         self.settle_report = None
         self._packed: tuple[tuple, PackedSystem] | None = None
         self._link_reach: float | None = None
@@ -256,7 +276,10 @@ class DetailedVehicle:
         grow = (0.5 * math.hypot(track.pitch, track.width) + abs(track.ground_face_height)
                 + self.memory.cell + span * (math.hypot(v[0], v[1]) + self._link_reach
                                              * math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)))
-        if self.memory.ensure_room_near(b.r, self.index.links, grow):
+        # GroundMemory.ensure_room_near in one compiled call on the packed system (its field
+        # is the memory's: the packed system is rebuilt whenever the ground is replaced)
+        if self.memory.keep_free(int(missing_tiles_packed(self._packed_system(),
+                                                          self._step_out, grow))):
             self.ground = self.ground._replace(field=self.memory.field)
 
     def _run(self, n: int, h: float, relax: float) -> None:
@@ -341,16 +364,18 @@ class DetailedVehicle:
         it)."""
         check_step(dt, self.time)
         values = self._hold.update(inputs, self.time)
+        b = self.bodies
         c = self.index.chassis
-        vz0 = float(self.bodies.v[c, 2])
-        start = (self.bodies.r[c].copy(), chassis_yaw(self.bodies.q, c))
+        vz0 = float(b.v[c, 2])
+        self._r0[:] = b.r[c]  # the step means' start (_compute_outputs)
+        yaw0 = chassis_yaw(b.q, c)
         self._advance(dt, values)
         self.time += dt
-        vals = self._compute_outputs(vz0, dt, start)
-        if not math.isfinite(vals.sum()):  # one reduction; a sum overflow looks again
+        # _compute_outputs(vz0, dt, start) in one compiled call, bit for bit
+        vals = np.zeros(len(self.output_names))
+        if not step_outputs(self._packed_system(), self._step_out, vz0, dt, yaw0, vals):
             bad = [k for k, x in zip(self.output_names, vals, strict=True) if not math.isfinite(x)]
-            if bad:
-                raise StepError(self.time, f"non-finite outputs {bad}")
+            raise StepError(self.time, f"non-finite outputs {bad}")
         self._last = vals
         self._last_diag = self.work.diag.copy()
         return vals

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -27,6 +28,7 @@ from ..bodies import BodyArrays, BodyIndex
 from ..conventions import SLIP_SPEED_FLOOR
 from ..ports import output_names, rut_profile_ports
 from ..rigid import rotation_into
+from ..terrain.memory_kernel import missing_tiles_near, rut_profile
 
 _SIDE = ("left", "right")
 
@@ -264,3 +266,89 @@ def output_vector(b: BodyArrays, chassis: int, layout: OutputLayout, pin_force: 
                  layout.geometry, pin_force, wheel_force, link_sinkage, link_pressure,
                  float(vz_start), float(dt), r0, float(yaw0), spins, means,
                  SLIP_SPEED_FLOOR, out)
+
+
+# --- the step's outputs in one compiled call -------------------------------------------------
+
+
+class StepOutputs(NamedTuple):
+    """What :func:`step_outputs` reads besides the packed system (made once per vehicle and
+    held by :func:`..holder.hold`): the :class:`OutputLayout`'s arrays, the chassis row,
+    the slip's speed floor [m/s], ``r0`` [3] the chassis position at the step's start (filled
+    by the step), and the rut outputs: ``rut_on`` (a ground memory), ``rut_slots`` [5]
+    (depth left, right, first profile slot left, right, stations) and ``rut_geo`` [7] (rear
+    hub x in the chassis frame, track y left, right, track width, gap, band [m], width
+    share [-])."""
+
+    slots: np.ndarray
+    wheel_slots: np.ndarray
+    links: np.ndarray
+    pins: np.ndarray
+    pin_off: np.ndarray
+    wheels: np.ndarray
+    sprockets: np.ndarray
+    geometry: np.ndarray
+    chassis: int
+    floor: float
+    r0: np.ndarray
+    rut_on: bool
+    rut_slots: np.ndarray
+    rut_geo: np.ndarray
+
+
+def step_outputs_pack(layout: OutputLayout, chassis: int, rut_on: bool,
+                      rut_slots: tuple[int, int, int, int, int],
+                      rut_geo: tuple[float, ...]) -> StepOutputs:
+    """The :class:`StepOutputs` of a vehicle (see there for the arguments)."""
+    return StepOutputs(layout.slots, layout.wheel_slots, layout.links, layout.pins,
+                       layout.pin_off, layout.wheels, layout.sprockets, layout.geometry,
+                       int(chassis), float(SLIP_SPEED_FLOOR), np.zeros(3), bool(rut_on),
+                       np.array(rut_slots, dtype=np.int64),
+                       np.array(rut_geo, dtype=np.float64))
+
+
+@njit(cache=True)
+def rut_into(q, r, c, field, rut_slots, rut_geo, out):
+    """The rut outputs into their slots of ``out``: the expressions of the vehicle's Python
+    ``_rut_into`` (heading norm written out, rear hubs by ``@``: both equal numpy's bit for
+    bit) and :func:`..terrain.memory_kernel.rut_profile` per track."""
+    ac = rotation_into(q[c], np.empty((3, 3)))
+    norm = math.sqrt(ac[0, 0] * ac[0, 0] + ac[1, 0] * ac[1, 0])
+    hx, hy = ac[0, 0] / norm, ac[1, 0] / norm
+    k = rut_slots[4]
+    for side in range(2):
+        rear = r[c] + ac @ np.array([rut_geo[0], rut_geo[1 + side], 0.0])
+        lo = rut_slots[2 + side]
+        out[rut_slots[side]] = rut_profile(field, rear[0], rear[1], hx, hy, rut_geo[3],
+                                           rut_geo[4], rut_geo[5], rut_geo[6],
+                                           out[lo:lo + k])
+
+
+@njit(cache=True)
+def step_outputs(s, held, vz_start, dt, yaw0, out):
+    """Every output of a step (:func:`fill_outputs` with the step means, then the rut
+    outputs) into ``out`` from the packed system ``s`` (:func:`.dynamics.system.
+    pack_system`) and the held :class:`StepOutputs`; True if all are finite."""
+    p = held.value
+    wk = s.wk
+    fill_outputs(s.r, s.q, s.v, s.w, p.chassis, wk.rot, p.slots, p.wheel_slots, p.links,
+                 p.pins, p.pin_off, p.wheels, p.sprockets, p.geometry, wk.bu_acc,
+                 wk.wh_acc, s.g.sinkage, s.g.acc_pressure, vz_start, dt, p.r0, yaw0,
+                 wk.spin_acc, True, p.floor, out)
+    if p.rut_on:
+        rut_into(s.q, s.r, p.chassis, s.g.field, p.rut_slots, p.rut_geo, out)
+    for i in range(out.shape[0]):
+        if not math.isfinite(out[i]):
+            return False
+    return True
+
+
+@njit(cache=True)
+def missing_tiles_packed(s, held, grow):
+    """Tiles not made yet in the ground memory within ``grow`` [m] of each track's box of
+    links (:func:`..terrain.memory_kernel.missing_tiles_near` per track, summed)."""
+    links = held.value.links
+    need = 0
+    for side in range(links.shape[0]):
+        need += missing_tiles_near(s.g.field, s.r, links[side, 0], links[side, 1], grow)
+    return need
