@@ -7,8 +7,9 @@ for ``--seconds`` of simulated time. Process CPU time, start-up excluded, split 
 
 * the compiled sub-step loop (``system.advance``, all internal steps of a macro step), on
   level ground (t < ``LEVEL_END``) and over the ditch (the tracks between the walls);
-* the vehicle's Python per macro step: inputs, outputs (``_compute_outputs``, rut outputs
-  included), the pose recorder, the FMU's get/set and ``do_step`` wrappers;
+* the vehicle's Python per macro step: inputs, outputs (``_compute_outputs``, or the
+  compiled ``step_outputs`` where the tree has it; rut outputs included), the pose
+  recorder, the FMU's get/set and ``do_step`` wrappers;
 * the power train and the driver (their set/step/get calls);
 * the master's own work and the results file (``CsvWriter.record``, timed alone).
 
@@ -135,6 +136,8 @@ def run_chain(seconds: float) -> dict:
                 call = "advance_packed" if hasattr(model, "advance_packed") else "advance"
                 cpu.wrap(model, call, "compiled sub-steps (advance)", advance_steps)
                 cpu.wrap(model.DetailedVehicle, "_compute_outputs", "outputs (incl. rut)")
+                if hasattr(model, "step_outputs"):  # the step's outputs in one compiled call
+                    cpu.wrap(model, "step_outputs", "outputs (incl. rut)")
             cpu.wrap(csv, "record", "results file")
 
         clock = _StepClock(wrap_model)

@@ -25,6 +25,7 @@ import numpy as np
 from numba import njit
 
 from ..bodies import BodyArrays, BodyIndex
+from ..borrow import borrowed
 from ..conventions import SLIP_SPEED_FLOOR
 from ..ports import output_names, rut_profile_ports
 from ..rigid import rotation_into
@@ -329,14 +330,14 @@ def step_outputs(s, held, vz_start, dt, yaw0, out):
     """Every output of a step (:func:`fill_outputs` with the step means, then the rut
     outputs) into ``out`` from the packed system ``s`` (:func:`.dynamics.system.
     pack_system`) and the held :class:`StepOutputs`; True if all are finite."""
-    p = held.value
+    p = borrowed(held.value)  # no reference counts in the loops (..borrow)
     wk = s.wk
     fill_outputs(s.r, s.q, s.v, s.w, p.chassis, wk.rot, p.slots, p.wheel_slots, p.links,
                  p.pins, p.pin_off, p.wheels, p.sprockets, p.geometry, wk.bu_acc,
                  wk.wh_acc, s.g.sinkage, s.g.acc_pressure, vz_start, dt, p.r0, yaw0,
                  wk.spin_acc, True, p.floor, out)
     if p.rut_on:
-        rut_into(s.q, s.r, p.chassis, s.g.field, p.rut_slots, p.rut_geo, out)
+        rut_into(s.q, s.r, p.chassis, borrowed(s.g.field), p.rut_slots, p.rut_geo, out)
     for i in range(out.shape[0]):
         if not math.isfinite(out[i]):
             return False
@@ -348,7 +349,8 @@ def missing_tiles_packed(s, held, grow):
     """Tiles not made yet in the ground memory within ``grow`` [m] of each track's box of
     links (:func:`..terrain.memory_kernel.missing_tiles_near` per track, summed)."""
     links = held.value.links
+    field, r = borrowed((s.g.field, s.r))  # no reference counts per tile (..borrow)
     need = 0
     for side in range(links.shape[0]):
-        need += missing_tiles_near(s.g.field, s.r, links[side, 0], links[side, 1], grow)
+        need += missing_tiles_near(field, r, links[side, 0], links[side, 1], grow)
     return need

@@ -14,7 +14,7 @@ from numba import njit
 from ...rigid import apply_force, body_point, to_body, to_world, world_point_velocity
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _penalty(w, lk, larm, vl, px, py, pz, nx, ny, nz, delta, k, c, mu, v_eps, h_over_m,
              r, v, ww, force, torque):
     """Normal + friction force of body ``w`` on link ``l`` at world point ``p``.

@@ -69,6 +69,9 @@ def bushings(body, pa, pb, k, c, free, r, rot, v, ww, force, torque, acc, stretc
     for e in range(body.shape[0]):
         a = body[e, 0]
         b = body[e, 1]
+        # most elements (every pin) have no free direction: their projection would subtract
+        # zeros, so it is skipped (the same values, for finite separations)
+        guided = free[e, 0] != 0.0 or free[e, 1] != 0.0 or free[e, 2] != 0.0
         ux, uy, uz = to_world(a, rot, free[e, 0], free[e, 1], free[e, 2])
         smax = 0.0
         for j in range(2):
@@ -78,14 +81,15 @@ def bushings(body, pa, pb, k, c, free, r, rot, v, ww, force, torque, acc, stretc
                 b, pb[e, j, 0], pb[e, j, 1], pb[e, j, 2], r, rot, v, ww)
             dx, dy, dz = pbx - pax, pby - pay, pbz - paz
             dvx, dvy, dvz = vbx - vax, vby - vay, vbz - vaz
-            du = dx * ux + dy * uy + dz * uz
-            dvu = dvx * ux + dvy * uy + dvz * uz
-            dx -= du * ux
-            dy -= du * uy
-            dz -= du * uz
-            dvx -= dvu * ux
-            dvy -= dvu * uy
-            dvz -= dvu * uz
+            if guided:
+                du = dx * ux + dy * uy + dz * uz
+                dvu = dvx * ux + dvy * uy + dvz * uz
+                dx -= du * ux
+                dy -= du * uy
+                dz -= du * uz
+                dvx -= dvu * ux
+                dvy -= dvu * uy
+                dvz -= dvu * uz
             fx = k[e] * dx + c[e] * dvx
             fy = k[e] * dy + c[e] * dvy
             fz = k[e] * dz + c[e] * dvz
