@@ -15,7 +15,8 @@ for ``--seconds`` of simulated time. Process CPU time, start-up excluded, split 
 
 Part 2, the kernels (``--kernels``): an in-process detailed vehicle on the same ground is
 driven over the ditch; at states every 20 ms each kernel of one internal step is timed on
-its own in a compiled loop (CPU time, best of repeats), and the medians over the level and
+its own in a compiled loop (CPU time, best of repeats; on borrowed views of the arrays, as
+the sub-step loop runs them, where the tree has ``borrow.py``), and the medians over the level and
 the ditch phases are printed: rotations, pins and hubs, torsion bars and stops, springs,
 wheel contacts, sprocket teeth, the soil (terrain rays + soil law + ground memory), the rays
 alone (with their surface evaluations), the integrator.
@@ -246,6 +247,13 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
     from fmus.tracked_vehicle.terrain.spec import load_terrain
     from fmus.tracked_vehicle.vehicle import VehicleOptions, create_vehicle
 
+    try:  # the sub-step loop works on borrowed views (no reference counts): time them so
+        from fmus.tracked_vehicle.borrow import borrowed
+    except ImportError:  # an older tree: the arrays as they are
+        @njit
+        def borrowed(value):
+            return value
+
     scenario = load_scenario(SCENARIO)
     terrain = load_terrain(scenario.terrain.file)
     veh = create_vehicle(VehicleOptions(soil=scenario.soil.name, terrain=terrain,
@@ -254,18 +262,21 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
 
     @njit
     def k_rot(n, q, w, wk):
+        q, w, wk = borrowed((q, w, wk))
         for _ in range(n):
             rigid.rotation_matrices(q, wk.rot)
             rigid.world_omegas(wk.rot, w, wk.ww)
 
     @njit
     def k_bush(n, m, r, v, wk):
+        m, r, v, wk = borrowed((m, r, v, wk))
         for _ in range(n):
             elements.bushings(m.bu_body, m.bu_pa, m.bu_pb, m.bu_k, m.bu_c, m.bu_free, r,
                               wk.rot, v, wk.ww, wk.force, wk.torque, wk.bu_acc, wk.bu_stretch)
 
     @njit
     def k_rsda(n, m, wk, rx):
+        m, wk, rx = borrowed((m, wk, rx))
         for _ in range(n):
             elements.rsda(m.rs_body, m.rs_axis, m.rs_ua, m.rs_ub, m.rs_t0, m.rs_k, m.rs_c,
                           m.rs_fric, m.rs_wreg, m.rs_table, m.rs_lo, m.rs_hi, m.rs_klo,
@@ -274,6 +285,7 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
 
     @njit
     def k_tsda(n, m, r, v, wk, tx):
+        m, r, v, wk, tx = borrowed((m, r, v, wk, tx))
         for _ in range(n):
             elements.tsda(m.ts_body, m.ts_pa, m.ts_pb, m.ts_f0, m.ts_k, m.ts_l0, m.ts_c,
                           m.ts_table, m.tab_x, m.tab_y, m.tab_off, r, wk.rot, v, wk.ww,
@@ -281,6 +293,7 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
 
     @njit
     def k_wheels(n, m, r, v, wk):
+        m, r, v, wk = borrowed((m, r, v, wk))
         for _ in range(n):
             contacts.wheel_contacts(
                 m.wh_body, m.wh_side, m.wh_radius, m.wh_disc_offset, m.wh_disc_half_width,
@@ -291,6 +304,7 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
 
     @njit
     def k_sprockets(n, m, r, v, wk):
+        m, r, v, wk = borrowed((m, r, v, wk))
         for _ in range(n):
             contacts.sprocket_contacts(
                 m.sp_body, m.sp_n_teeth, m.sp_phase, m.sp_arc_centre_radius, m.sp_arc_radius,
@@ -301,16 +315,19 @@ def kernel_breakdown(seconds: float = 2.6, every: float = 0.02, repeats: int = 3
 
     @njit
     def k_ground(n, g, h, r, v, wk):
+        g, r, v, wk = borrowed((g, r, v, wk))
         for _ in range(n):
             ground.ground_forces(g, h, r, v, wk.rot, wk.ww, wk.force, wk.torque)
 
     @njit
     def k_rays(n, pts, dirs, kind, params, grid, meta, out):
+        pts, dirs, params, grid, meta, out = borrowed((pts, dirs, params, grid, meta, out))
         for _ in range(n):
             tk.rays_many(pts, dirs, kind, params, grid, meta, out)
 
     @njit
     def k_euler(n, h, r, q, v, w, mass, inertia, wk, fixed):
+        r, q, v, w, mass, inertia, wk, fixed = borrowed((r, q, v, w, mass, inertia, wk, fixed))
         for _ in range(n):
             rigid.semi_implicit_euler(h, r, q, v, w, mass, inertia, wk.rot, wk.force,
                                       wk.torque, fixed)
