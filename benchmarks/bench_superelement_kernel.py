@@ -20,13 +20,13 @@ Like with like, in two ways:
   step as the earlier kernel; ``--shear-memory soil`` times the default ground with memory
   against it instead (that cost is issue 12's, measured by ``bench_fidelities.py``);
 - d64b4bd's lower run has 24 ground points (2 per end span, no end-wheel wrap, rigid chords
-  between the wheels); this checkout's has 126 (issue 15: 8 per end span, wrap points, rim
-  points, and Wong's NTVPM belt: a pressed link under each wheel, strings between them).
-  The point counts are data (``data/superelement.toml``, ``[lower_run]``), so a third child
-  runs this checkout with d64b4bd's counts (2 per end span, no wraps, no rims: 34 points).
-  The belt is structure, not data: that child still carries the 10 pressed links and solves
-  the 16 gap points' strings, so its ratio is the refactor's cost plus the belt's, an upper
-  bound on the refactor's own (which was measured before the belt, on 4733689: 0.947x).
+  between the wheels); this checkout's default has 126 (issue 15: 8 per end span, wrap
+  points, rim points, and Wong's NTVPM belt: a pressed link under each wheel, strings between
+  them). The layout is data (``data/superelement.toml``, ``[lower_run]``: the point counts
+  and ``belt_between_wheels``), so a third child, the like-with-like row, runs this checkout
+  with d64b4bd's lower run: rigid chords between the wheels, 2 points a gap and 2 per end
+  span, no wraps, no rims (24 points, the same work as d64b4bd's). The default's row is this
+  checkout's own cost, the belt's and the points' included.
 
     .venv/bin/python benchmarks/bench_superelement_kernel.py [--block 4] [--blocks 30]
         [--dt 0.01] [--before d64b4bd] [--shear-memory per_contact] [--no-old-layout]
@@ -54,8 +54,12 @@ DT = 0.01  # communication step [s]
 INPUTS = {"sprocket_torque_left": 400.0, "sprocket_torque_right": 400.0,
           "brake_torque_left": 0.0, "brake_torque_right": 0.0, "drawbar_force": 0.0}
 BASELINE = "d64b4bd"
-OLD_LAYOUT = {"points_per_end_span": 2, "points_per_end_wheel_arc": 0, "points_per_wheel_arc": 0}
-"""d64b4bd's lower run beyond the wheel gaps (its data file: 2 per end span, no wrap)."""
+OLD_LAYOUT = {"belt_between_wheels": "rigid_chord", "points_per_wheel_gap": 2,
+              "points_per_end_span": 2, "points_per_end_wheel_arc": 0, "points_per_wheel_arc": 0}
+"""d64b4bd's lower run (its data file: rigid chords, 2 points a gap and per end span, no
+wrap)."""
+LIKE_WITH_LIKE = "like with like (d64b4bd layout)"
+"""The label of the child that runs this checkout with :data:`OLD_LAYOUT`."""
 
 
 def create(shear_memory: str, parameters_file: str | None):
@@ -90,7 +94,7 @@ def serve(dt: float, shear_memory: str, parameters_file: str | None) -> None:
     veh.step(0.05, INPUTS)  # compiled (cache), first step done
     n_internal = math.ceil(dt / veh.internal_step - 1e-9)
     points = ground_points(veh)
-    print(json.dumps({"ready": True, "points": points}), flush=True)
+    print(json.dumps({"ready": True, "points": points, "h": veh.internal_step}), flush=True)
     for line in sys.stdin:
         n = round(float(line) / dt)
         c0 = time.process_time()
@@ -119,9 +123,9 @@ def old_layout_file(folder: Path) -> Path:
     """This checkout's ``superelement.toml`` with d64b4bd's lower-run layout, in ``folder``."""
     text = (ROOT / "fmus" / "tracked_vehicle" / "data" / "superelement.toml").read_text()
     for key, value in OLD_LAYOUT.items():
-        text, found = re.subn(rf"(?m)^{key} = \d+$", f"{key} = {value}", text)
+        text, found = re.subn(rf"(?m)^{key} = .+$", f"{key} = {json.dumps(value)}", text)
         if found != 1:
-            raise SystemExit(f"superelement.toml: no single '{key} = <n>' line to replace")
+            raise SystemExit(f"superelement.toml: no single '{key} = <value>' line to replace")
     path = folder / "superelement_d64b4bd_layout.toml"
     path.write_text(text)
     return path
@@ -140,7 +144,8 @@ class Child:
         self.proc = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                      text=True, env=dict(os.environ, PYTHONPATH=str(root)),
                                      cwd=root)
-        self.points = self._read()["points"]
+        ready = self._read()
+        self.points, self.h = ready["points"], ready["h"]
         self.blocks: list[dict[str, float]] = []
 
     def _read(self) -> dict:
@@ -198,10 +203,10 @@ def run(args: argparse.Namespace, tmp: Path) -> None:
                       args.shear_memory),
                 Child("after (this checkout)", ROOT, args.dt, args.shear_memory)]
     if not args.no_old_layout:
-        children.append(Child("after, d64b4bd layout", ROOT, args.dt, args.shear_memory,
+        children.append(Child(LIKE_WITH_LIKE, ROOT, args.dt, args.shear_memory,
                               old_layout_file(tmp)))
     for tree in args.also:
-        children.append(Child(tree.resolve().name[-26:], tree.resolve(), args.dt,
+        children.append(Child(tree.resolve().name[-34:], tree.resolve(), args.dt,
                               args.shear_memory))
     load = os.getloadavg()[0]
     try:
@@ -215,12 +220,12 @@ def run(args: argparse.Namespace, tmp: Path) -> None:
           f"{args.block:g} s simulated per child, dt = {args.dt:g} s, children stepped in "
           f"turn; this checkout with shear_memory = {args.shear_memory!r} (the earlier tree "
           f"has no ground memory); load average {load:.1f} to {os.getloadavg()[0]:.1f}")
-    print(f"{'':26s}{'points':>7s}{'RTF cpu median':>16s}{'range':>16s}{'us/step':>10s}"
-          f"{'v end':>9s}")
+    print(f"{'':34s}{'points':>7s}{'h [ms]':>8s}{'RTF cpu median':>16s}{'range':>16s}"
+          f"{'us/step':>10s}{'v end':>9s}")
     for c in children:
         rtf = sorted(b["sim"] / b["cpu"] for b in c.blocks)
         us = statistics.median(b["cpu"] / b["steps"] * 1e6 for b in c.blocks)
-        print(f"{c.name:26s}{c.points:7d}{statistics.median(rtf):16.1f}"
+        print(f"{c.name:34s}{c.points:7d}{1e3 * c.h:8.3f}{statistics.median(rtf):16.1f}"
               f"{f'{rtf[0]:.1f}-{rtf[-1]:.1f}':>16s}{us:10.2f}{c.blocks[-1]['speed']:9.4f}")
     before = children[0]
     print("speed ratio per round (before's CPU time / the other's; > 1: faster than before):")
@@ -228,7 +233,7 @@ def run(args: argparse.Namespace, tmp: Path) -> None:
         ratios = sorted(b0["cpu"] / b1["cpu"] for b0, b1 in zip(before.blocks, c.blocks,
                                                                 strict=True))
         q1, med, q3 = quartiles(ratios)
-        print(f"  {c.name:26s} median {med:.3f}  quartiles {q1:.3f}-{q3:.3f}  range "
+        print(f"  {c.name:34s} median {med:.3f}  quartiles {q1:.3f}-{q3:.3f}  range "
               f"{ratios[0]:.3f}-{ratios[-1]:.3f}")
 
 

@@ -552,3 +552,99 @@ def test_the_belt_lays_a_link_on_the_far_wall_only_and_takes_it_up_behind_the_la
         assert laid[first, 2 + s] == pytest.approx(4.0, abs=0.02)  # on the far wall
         assert laid[first, 4 + s] == pytest.approx(0.0, abs=1e-6)  # on the bank's top
         assert np.all(laid[on, 2 + s] == laid[first, 2 + s])  # fixed in the world
+
+
+def _rigid_chord_file(tmp_path):
+    """The shipped parameter file with ``belt_between_wheels = "rigid_chord"``."""
+    from fmus.tracked_vehicle.superelement.model import SUPERELEMENT_DATA
+
+    line = 'belt_between_wheels = "ntvpm"'
+    text = SUPERELEMENT_DATA.read_text()
+    assert line in text  # the shipped default
+    path = tmp_path / "superelement_rigid_chord.toml"
+    path.write_text(text.replace(line, 'belt_between_wheels = "rigid_chord"'))
+    return path
+
+
+def test_the_belt_between_wheels_is_data_a_rigid_chord_through_the_wheel_bottoms(tmp_path):
+    """``[lower_run] belt_between_wheels`` picks the belt between two road wheels from the
+    parameter file: "rigid_chord" lays no pressed link under a wheel, spreads the gap's points
+    over the whole chord from wheel bottom to wheel bottom (at any arm angles they lie on
+    that straight line, in their carriers' shares), covers the track width from the first
+    wheel centre to the last, and gives the points no string (``gp_string``), while the end
+    spans keep theirs; the default's gap points are strings. A belt the file misspells is
+    refused with the key named."""
+    from fmus.tracked_vehicle.errors import ParameterError
+    from fmus.tracked_vehicle.superelement import create_superelement, load_superelement_parameters
+    from fmus.tracked_vehicle.superelement.model import _wheel_centres
+
+    path = _rigid_chord_file(tmp_path)
+    assert load_superelement_parameters().belt_between_wheels == "ntvpm"
+    prm = load_superelement_parameters(path)
+    assert prm.belt_between_wheels == "rigid_chord"
+    veh = create_superelement(VehicleOptions(fidelity="superelement", soil="asphalt",
+                                             settle=False), parameters_file=path)
+    m = veh._model
+    c0, c1 = m.gp_carrier[:, 0], m.gp_carrier[:, 1]
+    run = m.gp_via_belt.astype(bool)
+    n_w = veh.data.n_wheels
+    assert not (run & (c0 == c1)).any()  # no pressed link
+    assert run.sum() == 2 * (n_w - 1) * prm.points_per_wheel_gap
+    assert not m.gp_string[run].any()
+    span = (c0 < 0) | (c1 < 0)
+    assert span.any() and m.gp_string[span].all()
+    drop = -m.gp_offset[run][0, 0, 2]
+    theta = np.random.default_rng(7).uniform(-0.3, 0.3, K.N_ARMS)
+    pts = veh._ground_point_positions(theta)
+    bottom = _wheel_centres(m.arm_pivot, m.arm_wheel, theta) - np.array([0.0, 0.0, drop])
+    for k in np.flatnonzero(run):
+        lam = m.gp_weight[k, 1]
+        assert np.allclose(pts[k], (1 - lam) * bottom[c0[k]] + lam * bottom[c1[k]], atol=1e-12)
+    for side in (0, 1):
+        area = m.gp_area[run & (m.gp_side == side)].sum()
+        assert area == pytest.approx(m.track_width * veh._contact_length, rel=1e-12)
+    default = create_vehicle(VehicleOptions(fidelity="superelement", soil="asphalt",
+                                            settle=False))._model
+    gap = default.gp_via_belt.astype(bool) & (default.gp_carrier[:, 0]
+                                              != default.gp_carrier[:, 1])
+    assert gap.sum() == run.sum() and default.gp_string[gap].all()
+    bad = tmp_path / "misspelt.toml"
+    bad.write_text(path.read_text().replace('"rigid_chord"', '"rigid"'))
+    with pytest.raises(ParameterError, match=r"belt_between_wheels.*'ntvpm', 'rigid_chord'"):
+        load_superelement_parameters(bad)
+
+
+def test_a_rigid_chord_spreads_the_weight_like_a_plate_the_ntvpm_belt_presses_it_under_the_wheels(
+        tmp_path):
+    """Settled on level LETE sand both belts carry the weight (within the settle criterion).
+    The rigid chord spreads it over the contact like a rigid plate: its mean sinkage is at
+    least Bekker's plate sinkage z0 = (W / (2 b L) / (k_c / b + k_phi))^(1/n) (2.9 mm; with
+    n < 1 any point lifted off, where the wheel bottoms stand at different heights, only
+    deepens it) and its deepest point within 2 z0 (measured 4.5 mm, 1.6 z0). No string is
+    solved (no point lengthens the belt's path). Wong's NTVPM belt between the wheels is a
+    string softer than the soil under it: the links pressed under the wheels carry the
+    weight and sink deeper than 2 z0 (measured 20 mm, 7 z0), and its gap points deflect."""
+    soil = load_soil("lete_sand")
+    from fmus.tracked_vehicle.superelement import create_superelement
+
+    sinkage = {}
+    for belt, path in (("ntvpm", None), ("rigid_chord", _rigid_chord_file(tmp_path))):
+        options = VehicleOptions(fidelity="superelement", soil="lete_sand")
+        veh = (create_superelement(options) if path is None
+               else create_superelement(options, parameters_file=path))
+        d = veh.diagnostics()
+        assert d["ground_vertical_force"] == pytest.approx(d["weight"], rel=1e-3)
+        out = veh.outputs()
+        m = veh._model
+        run = m.gp_via_belt.astype(bool)
+        area = 2.0 * m.track_width * veh._contact_length
+        z0 = (d["weight"] / area / (soil.k_c / m.track_width + soil.k_phi)) ** (1.0 / soil.n)
+        path_grown = veh._diag[K.d_path(K.N_ARMS, m.roller_hubs.shape[0]):][:run.shape[0]]
+        sinkage[belt] = (0.5 * (out["sinkage_left"] + out["sinkage_right"]), d["max_sinkage"],
+                         z0, float(np.max(path_grown[run & m.gp_string.astype(bool)],
+                                          initial=0.0)), float(np.max(path_grown[run])))
+    mean, deepest, z0, _, grown = sinkage["rigid_chord"]
+    assert z0 <= mean <= deepest < 2.0 * z0
+    assert grown == 0.0
+    assert sinkage["ntvpm"][1] > 2.0 * z0
+    assert sinkage["ntvpm"][3] > 0.0  # the strings between the wheels deflect

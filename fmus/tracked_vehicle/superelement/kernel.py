@@ -6,10 +6,11 @@ wheel and its share of the links on the ground, one rotation about the chassis y
 "track drive" coordinate per side (the sprocket angle ψ; the belt moves at v_t = R_p ψ̇
 relative to the hull). Each track is a force element:
 
-- ground points on the belt's lower run: between neighbouring road wheels the belt is a chord
-  from wheel bottom to wheel bottom, and from the first and last wheel it runs up to the
-  sprocket and idler (spans that touch the ground only on a rise: a ditch wall, a step); a
-  point's position and velocity interpolate its two carriers (wheel centre or hull circle)
+- ground points on the belt's lower run: under each road wheel a link pressed by it, between
+  neighbouring wheels a string in tension from wheel bottom to wheel bottom (Wong's NTVPM;
+  or, as data chooses, a rigid chord with its points spread over it, ``gp_string``), and
+  from the first and last wheel it runs up to the sprocket and idler (spans that touch the
+  ground only on a rise: a ditch wall, a step); a point's position and velocity interpolate its two carriers (wheel centre or hull circle)
   and its force is shared between them with the same weights, so the lower run follows the
   wheels, not the hull's attitude. Bekker pressure (with the viscous term) along the ground
   normal from the sinkage; Janosi shear from the shear displacement j of each point, a state
@@ -198,7 +199,10 @@ class TreeModel(NamedTuple):
     between wheels (its lengthwise shear goes along the belt to the sprocket); ``gp_entry``:
     +1 first point of the run going forward, −1 going backward, 0 neither; ``gp_relief``:
     the point presses only soil deeper than the run's sinkage under its end wheel (the end
-    spans and the end wheels' wraps, whose level soil the run's entry compaction stands for).
+    spans and the end wheels' wraps, whose level soil the run's entry compaction stands for);
+    ``gp_string``: the point lies on belt in tension between its two carriers, which deflects
+    as a string in series with the soil (:func:`string_depth`: the end spans, and the wheel
+    gaps of Wong's NTVPM belt; not a rigid chord's points, nor those rigid with one wheel).
 
     Drive end of each side (``end_*``, the span from the road wheel next to the sprocket up to
     it): ``end_arm`` that wheel's arm; ``end_sign`` +1 when the sprocket is ahead of the run;
@@ -261,6 +265,7 @@ class TreeModel(NamedTuple):
     gp_via_belt: np.ndarray
     gp_entry: np.ndarray
     gp_relief: np.ndarray
+    gp_string: np.ndarray
     end_arm: np.ndarray
     end_sign: np.ndarray
     end_sprocket: np.ndarray
@@ -286,6 +291,7 @@ _PACKED_SHAPES = {
     "gp_side": ("i", "p"), "gp_carrier": ("i", "p", 2), "gp_weight": ("p", 2),
     "gp_offset": ("p", 2, 3), "gp_contact_distance": ("p",), "gp_area": ("p",),
     "gp_via_belt": ("i", "p"), "gp_entry": ("p",), "gp_relief": ("i", "p"),
+    "gp_string": ("i", "p"),
     "end_arm": ("i", 2), "end_sign": (2,),
     "end_sprocket": (2, 3), "end_wheel": (2, 3), "belt_kind": ("i", 2, "m"),
     "belt_ref": ("i", 2, "m"), "roller_hubs": ("r", 3),
@@ -385,6 +391,7 @@ def _unpack_model_at(pf, pi):
     gp_via_belt, i = _cut(pi, i, p)
     gp_entry, f = _cut(pf, f, p)
     gp_relief, i = _cut(pi, i, p)
+    gp_string, i = _cut(pi, i, p)
     end_arm, i = _cut(pi, i, 2)
     end_sign, f = _cut(pf, f, 2)
     end_sprocket, f = _cut(pf, f, 6)
@@ -404,7 +411,8 @@ def _unpack_model_at(pf, pi):
         rebound_stiffness, stop_damping, has_damper, damper_arm.reshape((n, 3)),
         damper_chassis.reshape((n, 3)), damper_speed, damper_force, gp_side,
         gp_carrier.reshape((p, 2)), gp_weight.reshape((p, 2)), gp_offset.reshape((p, 2, 3)),
-        gp_contact_distance, gp_area, gp_via_belt, gp_entry, gp_relief, end_arm, end_sign,
+        gp_contact_distance, gp_area, gp_via_belt, gp_entry, gp_relief, gp_string, end_arm,
+        end_sign,
         end_sprocket.reshape((2, 3)), end_wheel.reshape((2, 3)), belt_kind.reshape((2, m)),
         belt_ref.reshape((2, m)), roller_hubs.reshape((r, 3)), belt_radius_roller,
         laid_link_length)
@@ -1647,6 +1655,7 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
     offset, contact_distance, point_area = model.gp_offset, model.gp_contact_distance, \
         model.gp_area
     on_run, run_entry, relief = model.gp_via_belt, model.gp_entry, model.gp_relief
+    on_string = model.gp_string
     k_belt = model.belt_stiffness
     end_arm, end_sign = model.end_arm, model.end_sign
     pad_time, x_min = model.pad_relaxation_time, model.min_contact_distance
@@ -1920,12 +1929,12 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         j_l = (x[js] + h * v_long) * gain_h
         j_lat = (x[js + 1] + h * v_lat) * gain_h
         p_string = 0.0  # > 0: the soil's pressure at a string's root, from the string
-        if carrier[k, 0] != carrier[k, 1] and delta > (rut if remember else 0.0):
+        if on_string[k] and delta > (rut if remember else 0.0):
             # Belt between two carriers is on a string, in series with the soil: an end span
             # (from a hull circle) on a rise, and the run between two road wheels, whose
             # sag over the soil and the force an edge meets are set by the tension and the
             # span (Garber & Wong 1981). Points rigid with one wheel (the link it presses,
-            # the wrap of an end wheel) have no string.
+            # the wrap of an end wheel) have no string, nor a rigid chord's (gp_string).
             lam = weight[k, 1]  # along the span, from its first carrier to its second
             reach = lam * (1.0 - lam) * chord  # a (L - a) / L
             f_run, run = (f_run0, run0) if s == 0 else (f_run1, run1)

@@ -67,6 +67,9 @@ _MAY_BE_ZERO = ("resistance_per_speed", "resistance_at_rest", "points_per_end_sp
 #: most ground points a data file may ask for on one span or arc (the shipped file uses 8;
 #: each point costs every step, and the layout is built from the counts)
 MAX_POINTS_PER_SPAN = 64
+#: the belts between two road wheels a parameter file may choose (``lower_run``
+#: ``belt_between_wheels``; see ``data/superelement.toml``)
+BELTS_BETWEEN_WHEELS = ("ntvpm", "rigid_chord")
 #: half length of the tangent chord that gives an end-wheel arc point its face normal [m]
 ARC_CHORD_HALF = 0.01
 #: [m] how far from its ground point a point's ray may meet the ground (on a wall or a
@@ -80,6 +83,11 @@ class SuperelementParameters:
 
     Attributes
     ----------
+    belt_between_wheels : str
+        The belt between two neighbouring road wheels (one of :data:`BELTS_BETWEEN_WHEELS`):
+        ``"ntvpm"``, a link pressed by each wheel and a string in tension between them (Wong's
+        NTVPM), or ``"rigid_chord"``, a rigid straight chord from wheel bottom to wheel
+        bottom, its points spread over the whole chord.
     points_per_wheel_gap : int
         Ground points on the belt between two neighbouring road wheels.
     points_per_end_span : int
@@ -114,6 +122,7 @@ class SuperelementParameters:
         h·ω of the default step for the fastest wheel-station mode [-].
     """
 
+    belt_between_wheels: str
     points_per_wheel_gap: int
     points_per_end_span: int
     points_per_end_wheel_arc: int
@@ -161,7 +170,9 @@ def load_superelement_parameters(path: str | Path = SUPERELEMENT_DATA) -> Supere
         ("integration", "max_internal_step_s"): "max_internal_step",
         ("integration", "step_times_frequency"): "step_times_frequency",
     }
-    known = {sec: {k for s, k in spec if s == sec} for sec, _ in spec}
+    choices = {("lower_run", "belt_between_wheels"): ("belt_between_wheels",
+                                                      BELTS_BETWEEN_WHEELS)}
+    known = {sec: {k for s, k in [*spec, *choices] if s == sec} for sec, _ in spec}
     for section, table in raw.items():
         if section not in known:
             raise DataFileError(str(path), f"unknown section [{section}]; expected one of "
@@ -169,7 +180,15 @@ def load_superelement_parameters(path: str | Path = SUPERELEMENT_DATA) -> Supere
         for key in table:
             if key not in known[section]:
                 raise DataFileError(str(path), f"unknown key '{section}.{key}'")
-    values: dict[str, float] = {}
+    values: dict[str, float | str] = {}
+    for (section, key), (name, allowed) in choices.items():
+        value = raw.get(section, {}).get(key)
+        if value is None:
+            raise DataFileError(str(path), f"missing key '{section}.{key}'")
+        if value not in allowed:
+            raise ParameterError(str(path), f"{section}.{key}",
+                                 f"must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+        values[name] = value
     for (section, key), name in spec.items():
         try:
             value = raw[section][key]
@@ -553,6 +572,8 @@ class SuperelementVehicle:
         arc_n, arc_clear = params.points_per_end_wheel_arc, params.end_wheel_arc_clearance
         face = data.track.ground_face_height  # pitch line to ground face [m]
         pitch = data.track.pitch
+        ntvpm = params.belt_between_wheels == "ntvpm"
+        rigid: set[int] = set()  # the rows of rigid chords' points (no string)
         rows: list[tuple] = []
         end_arm = np.zeros(N_SIDES, dtype=np.int64)
         end_sign = np.zeros(N_SIDES)
@@ -565,26 +586,31 @@ class SuperelementVehicle:
             order = [n_w * s + i for i in range(n_w)]
             order.sort(key=lambda a: -wheels[a, 0])  # front to rear
             x_front = wheels[order[0], 0]
-            # under each wheel, the link it presses: rigid with the wheel's bottom (a short
-            # chord along the hull's x gives it the wheel's tangent as its face)
-            half = np.array([ARC_CHORD_HALF, 0.0, 0.0])
-            for a in order:
-                rows.append((s, a, a, 0.5, below + half, below - half,
-                             x_front - wheels[a, 0], width * pitch, True, False))
+            if ntvpm:
+                # under each wheel, the link it presses: rigid with the wheel's bottom (a short
+                # chord along the hull's x gives it the wheel's tangent as its face)
+                half = np.array([ARC_CHORD_HALF, 0.0, 0.0])
+                for a in order:
+                    rows.append((s, a, a, 0.5, below + half, below - half,
+                                 x_front - wheels[a, 0], width * pitch, True, False))
             # between two wheels, belt on a string from wheel bottom to wheel bottom: points
-            # spread over the free span between the two pressed links
+            # spread over the free span between the two pressed links; or (rigid_chord) a
+            # rigid chord from wheel bottom to wheel bottom, its points spread over all of it
             for a0, a1 in itertools.pairwise(order):
                 gap = wheels[a0, 0] - wheels[a1, 0]
-                free = gap - pitch
+                free = gap - pitch if ntvpm else gap
                 if free <= 0.0:
                     raise ParameterError(data.source, "road_wheels.centre_x_*_m",
                                          f"road wheels {a0} and {a1} are {gap:.3f} m apart, "
                                          f"not more than a track pitch ({pitch:.4f} m)")
                 for k in range(gap_n):
-                    lam = (0.5 * pitch + (k + 0.5) * free / gap_n) / gap
+                    lam = ((0.5 * pitch + (k + 0.5) * free / gap_n) / gap if ntvpm
+                           else (k + 0.5) / gap_n)
                     x_pt = (1 - lam) * wheels[a0, 0] + lam * wheels[a1, 0]
                     rows.append((s, a0, a1, lam, below, below, x_front - x_pt,
                                  width * free / gap_n, True, False))
+                    if not ntvpm:
+                        rigid.add(len(rows) - 1)
             self._contact_length = x_front - wheels[order[-1], 0]
             # spans from the front and rear wheel up to the hull circle on that end
             radius = (g.pitch_radius, g.idler_pin_radius)
@@ -640,6 +666,9 @@ class SuperelementVehicle:
                "gp_via_belt": np.array(via_belt, dtype=np.bool_),
                "gp_entry": np.zeros(len(rows)),
                "gp_relief": np.array(relief, dtype=np.bool_),
+               # a string: belt between two carriers (end spans, the NTVPM's wheel gaps)
+               "gp_string": np.array([c0[k] != c1[k] and k not in rigid
+                                      for k in range(len(rows))], dtype=np.bool_),
                "end_arm": end_arm, "end_sign": end_sign, "end_sprocket": end_sprocket,
                "end_wheel": end_wheel}
         for s in range(N_SIDES):  # where the run meets new soil, going forward and backward
@@ -710,9 +739,16 @@ class SuperelementVehicle:
         # under the wheel's share of the weight
         pressed = m.gp_via_belt & (m.gp_carrier[:, 0] == m.gp_carrier[:, 1])
         area_at_wheel = np.zeros(self._n_arms)
-        np.add.at(area_at_wheel, m.gp_carrier[pressed, 0], m.gp_area[pressed])
+        if pressed.any():
+            np.add.at(area_at_wheel, m.gp_carrier[pressed, 0], m.gp_area[pressed])
+            p_static = self._vehicle_mass * GRAVITY / float(np.sum(m.gp_area[pressed]))
+        else:  # a rigid chord: each point's area on its wheels in their shares squared
+            run = m.gp_via_belt
+            for e in range(2):
+                np.add.at(area_at_wheel, m.gp_carrier[run, e],
+                          m.gp_weight[run, e] ** 2 * m.gp_area[run])
+            p_static = self._vehicle_mass * GRAVITY / float(np.sum(m.gp_area[run]))
         area = float(np.max(area_at_wheel))
-        p_static = self._vehicle_mass * GRAVITY / float(np.sum(m.gp_area[pressed]))
         k_contact = 0.0
         for soil in soils:
             if soil.law == "firm":
