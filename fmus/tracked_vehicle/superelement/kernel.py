@@ -1725,14 +1725,12 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         # (sprocket, idler: a hull point). The point and its velocity interpolate the two
         # carriers' (weights gp_weight), and its forces are shared with the same weights: the
         # virtual work matches.
+        # The position first (a point above the highest ground needs nothing else), its
+        # velocity after that test: the same operations on the same values as one loop.
         px = py = pz = 0.0  # ground-face point
-        vx = vy = vz = 0.0  # rolling velocity of the belt there (before the belt speed)
-        rx = ry = rz = 0.0  # lever from the lumped mass centre of that velocity
-        mx = my = mz = 0.0  # weighted wheel-centre offsets that turn with the hull
-        hx = hy = hz = 0.0  # weighted hull-point offsets
-        wh = 0.0  # the hull carriers' weight
         ax = ay = az = 0.0  # the two carrier points (the chord's ends), world: a (e = 0)
         bx = by = bz = 0.0  # and b (e = 1); scalars, not arrays (no allocation per point)
+        ox0 = oy0 = oz0 = ox1 = oy1 = oz1 = 0.0  # each carrier's offset, world
         for e in range(2):
             c = carrier[k, e]
             w = weight[k, e]
@@ -1746,11 +1744,35 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 qx, qy, qz = rc[0] + ox, rc[1] + oy, rc[2] + oz
             if e == 0:
                 ax, ay, az = qx, qy, qz
+                ox0, oy0, oz0 = ox, oy, oz
             else:
                 bx, by, bz = qx, qy, qz
+                ox1, oy1, oz1 = ox, oy, oz
             px += w * qx
             py += w * qy
             pz += w * qz
+        js = xshear + 2 * k
+        if pz > top:
+            # Above the highest ground (Ground.top, with a margin): the ray along u3 (upward)
+            # could only meet the surface below the point, a negative sinkage, and the rut is
+            # never negative; the same outcome as below, without the search (most end-span
+            # and wrap points on level ground). Without the memory the soil is not looked up.
+            if not (memory and soil_table[soil_index_point(px, py, patches), F_FIRM_MU] <= 0.0):
+                x[js] = 0.0
+                x[js + 1] = 0.0
+            continue
+        vx = vy = vz = 0.0  # rolling velocity of the belt there (before the belt speed)
+        rx = ry = rz = 0.0  # lever from the lumped mass centre of that velocity
+        mx = my = mz = 0.0  # weighted wheel-centre offsets that turn with the hull
+        hx = hy = hz = 0.0  # weighted hull-point offsets
+        wh = 0.0  # the hull carriers' weight
+        for e in range(2):
+            c = carrier[k, e]
+            w = weight[k, e]
+            if e == 0:
+                ox, oy, oz = ox0, oy0, oz0
+            else:
+                ox, oy, oz = ox1, oy1, oz1
             if c >= 0:
                 vx += w * v_wheel[c, 0]
                 vy += w * v_wheel[c, 1]
@@ -1772,16 +1794,6 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
                 hy += w * oy
                 hz += w * oz
                 wh += w
-        js = xshear + 2 * k
-        if pz > top:
-            # Above the highest ground (Ground.top, with a margin): the ray along u3 (upward)
-            # could only meet the surface below the point, a negative sinkage, and the rut is
-            # never negative; the same outcome as below, without the search (most end-span
-            # and wrap points on level ground). Without the memory the soil is not looked up.
-            if not (memory and soil_table[soil_index_point(px, py, patches), F_FIRM_MU] <= 0.0):
-                x[js] = 0.0
-                x[js + 1] = 0.0
-            continue
         row = soil_table[soil_index_point(px, py, patches)]
         # Ground memory (not on firm ground): the soil under the point keeps its rut and the
         # largest depth it was loaded to (same point law as the detailed model's links).
