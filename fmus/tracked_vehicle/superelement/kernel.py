@@ -7,17 +7,17 @@ wheel and its share of the links on the ground, one rotation about the chassis y
 relative to the hull). Each track is a force element:
 
 - ground points on the belt's lower run: under each road wheel a link pressed by it, between
-  neighbouring wheels a string in tension from wheel bottom to wheel bottom (Wong's NTVPM;
-  or, as data chooses, a rigid chord with its points spread over it, ``gp_string``), and
-  from the first and last wheel it runs up to the sprocket and idler (spans that touch the
-  ground only on a rise: a ditch wall, a step); a point's position and velocity interpolate its two carriers (wheel centre or hull circle)
-  and its force is shared between them with the same weights, so the lower run follows the
-  wheels, not the hull's attitude. Bekker pressure (with the viscous term) along the ground
-  normal from the sinkage; Janosi shear from the shear displacement j of each point, a state
-  with dj/dt = v_slip − (|v_t|/X)·j: the track element under the point entered the contact X
-  metres ahead, so at steady slip j = v_slip·X/|v_t| (Wong's j = i·X), and at standstill j
-  integrates the slip (a parked vehicle holds on a slope); j restarts at 0 when the point
-  leaves contact;
+  neighbouring wheels a string in tension from wheel bottom to wheel bottom (Wong's NTVPM; or,
+  as data chooses, a rigid chord with its points spread over it, ``gp_string``), and from the
+  first and last wheel it runs up to the sprocket and idler (spans that touch the ground only
+  on a rise: a ditch wall, a step); a point's position and velocity interpolate its two
+  carriers (wheel centre or hull circle) and its force is shared between them with the same
+  weights, so the lower run follows the wheels, not the hull's attitude. Bekker pressure (with
+  the viscous term) along the ground normal from the sinkage; Janosi shear from the shear
+  displacement j of each point, a state with dj/dt = v_slip − (|v_t|/X)·j: the track element
+  under the point entered the contact X metres ahead, so at steady slip j = v_slip·X/|v_t|
+  (Wong's j = i·X), and at standstill j integrates the slip (a parked vehicle holds on a
+  slope); j restarts at 0 when the point leaves contact;
 - belt tension from the envelope: the length of the convex hull of the sprocket, wheel and
   idler circles in the side plane, against its assembled length, through the tensioner and
   the track stretch in series; each circle on the hull is pulled by T(d_out − d_in);
