@@ -194,29 +194,25 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
     ax.plot(*com, marker="+", ms=7, color="black", zorder=9)
     ax.plot(*hitch, marker="s", ms=4, color="black", zorder=9)
 
-    # arms and road wheels
+    # arms, then every wheel (road wheels, support rollers, idler) with a spoke to see it
+    # turn: one collection per kind of mark, since a frame's cost grows with its artists
     wheels = proj(bodies.r[index.wheels[side]])
     ax.add_collection(LineCollection([[p, w] for p, w in zip(piv_v, wheels, strict=True)],
                                      colors="#404850", lw=5, zorder=5, capstyle="round"))
     ax.plot(piv_v[:, 0], piv_v[:, 1], "o", ms=4, color="black", zorder=6)
-    R = data.road_wheels.radius
-    for k, wc in enumerate(wheels):
-        _shape(ax, plt.Circle(wc, R, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0, alpha=0.85,
-                                zorder=4))
-        spoke = proj(bodies.r[index.wheels[side, k]] + rot[index.wheels[side, k]][:, 0] * R)
-        ax.plot([wc[0], spoke[0]], [wc[1], spoke[1]], color="#1f2429", lw=1.2, zorder=4.5)
-        ax.plot(*wc, "o", ms=3, color="black", zorder=6)
-
-    # support rollers with a spoke (on fixed hubs of the hull)
-    if index.n_rollers:
-        r_roll = data.support_rollers.radius
-        for row in index.rollers[side]:
-            rc = proj(bodies.r[row])
-            _shape(ax, plt.Circle(rc, r_roll, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
-                                    alpha=0.85, zorder=4))
-            spoke = proj(bodies.r[row] + rot[row][:, 0] * r_roll)
-            ax.plot([rc[0], spoke[0]], [rc[1], spoke[1]], color="#1f2429", lw=1.0, zorder=4.5)
-            ax.plot(*rc, "o", ms=3, color="black", zorder=6)
+    rollers = list(index.rollers[side]) if index.n_rollers else []
+    rows_w = [*index.wheels[side], *rollers, index.idlers[side]]
+    radius = np.array([data.road_wheels.radius] * len(index.wheels[side])
+                      + [data.support_rollers.radius if rollers else 0.0] * len(rollers)
+                      + [data.idler.radius])
+    centres = proj(bodies.r[rows_w])
+    rims = proj(bodies.r[rows_w] + rot[rows_w][:, :, 0] * radius[:, None])
+    ax.add_collection(EllipseCollection(
+        2.0 * radius, 2.0 * radius, 0.0, units="xy", offsets=centres,
+        offset_transform=ax.transData, facecolors=WHEEL_COLOUR, edgecolors="#39424a",
+        linewidths=1.0, alpha=0.85, zorder=4))
+    ax.add_collection(LineCollection(np.stack([centres, rims], axis=1), colors="#1f2429",
+                                     lw=1.2, zorder=4.5))
 
     # sprocket: tooth profile at its current angle (body x axis in the sprocket plane)
     a_s = rot[index.sprockets[side]]
@@ -226,18 +222,13 @@ def _draw(ax: plt.Axes, data: VehicleData, index: BodyIndex, bodies: BodyArrays,
     _shape(ax, Polygon(outline, fc="#9aa3ab", ec="#2b3036", lw=0.8, zorder=4))
     _shape(ax, plt.Circle(spr, data.sprocket.root_radius, fill=False, ls="--", lw=0.6,
                             ec="#2b3036", zorder=4.2))
-    ax.plot(*spr, "o", ms=3, color="black", zorder=6)
+    hubs = np.vstack([centres, spr])
+    ax.plot(hubs[:, 0], hubs[:, 1], "o", ms=3, color="black", zorder=6)
 
-    # idler with a spoke and its tensioner line
-    _shape(ax, plt.Circle(idl, data.idler.radius, fc=WHEEL_COLOUR, ec="#39424a", lw=1.0,
-                            alpha=0.85, zorder=4))
-    a_i = rot[index.idlers[side]]
-    spoke = proj(bodies.r[index.idlers[side]] + a_i[:, 0] * data.idler.radius)
-    ax.plot([idl[0], spoke[0]], [idl[1], spoke[1]], color="#1f2429", lw=1.2, zorder=4.5)
+    # the idler's tensioner line
     tdir = proj(bodies.r[index.idlers[side]] + g.tensioner_direction @ a_ch.T) - idl
     ax.annotate("", xy=idl + 0.35 * tdir, xytext=idl,
                 arrowprops={"arrowstyle": "->", "color": "#2b3036", "lw": 0.8}, zorder=6)
-    ax.plot(*idl, "o", ms=3, color="black", zorder=6)
 
     # the track on top of everything
     if pressure is None:
@@ -388,8 +379,6 @@ def animate(data: VehicleData, index: BodyIndex, snapshots: Sequence[BodyArrays]
     width_in, dpi : float
         Frame width [in] and resolution.
     """
-    import imageio.v3 as iio
-
     snaps = list(snapshots)
     if not snaps:
         raise ValueError("animate needs at least one snapshot")
@@ -408,6 +397,10 @@ def animate(data: VehicleData, index: BodyIndex, snapshots: Sequence[BodyArrays]
     fig, ax = plt.subplots(figsize=(width_in, height_in), dpi=dpi)
     fig.subplots_adjust(left=0.65 / width_in, right=1.0 - 0.15 / width_in,
                         bottom=0.55 / height_in, top=1.0 - 0.3 / height_in)
+    # axis labels and title at fixed places in those margins: placing them clear of the tick
+    # labels (bounding boxes of every tick label, each frame) was a third of a frame's time
+    ax.xaxis.set_label_coords(0.5, -0.4 / (0.42 * width_in - 0.85))
+    ax.yaxis.set_label_coords(-0.5 / (width_in - 0.8), 0.5)
     frames = []
     for k, b in enumerate(snaps):
         # the frame's artists go, the axes and their ticks stay (made once, not per frame)
@@ -417,12 +410,30 @@ def animate(data: VehicleData, index: BodyIndex, snapshots: Sequence[BodyArrays]
         _draw(ax, data, index, b, terrain, proj, side, None, show_colorbar=False,
               window=(c - before, c + after))
         if labels is not None:
-            ax.set_title(labels[k], fontsize=10)
+            ax.set_title(labels[k], fontsize=10, y=1.0, pad=4.0)
         fig.canvas.draw()
         frames.append(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy())
     plt.close(fig)
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    # pillow GIF writer: duration per frame in milliseconds
-    iio.imwrite(out, np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    _write_gif(out, frames, fps)
     return out
+
+
+def _write_gif(path: Path, frames: Sequence[np.ndarray], fps: float) -> None:
+    """An animated GIF with one palette for all frames (RGB frames of equal size).
+
+    The palette is the median cut of every eighth frame, and each frame takes the nearest
+    palette colour without dithering: a run's frames share their colours (the same parts
+    in the same paint), and a palette solved per frame was a quarter of the animation's time.
+    """
+    from PIL import Image
+
+    sample = Image.fromarray(np.concatenate(list(frames[::8]), axis=0))
+    palette = sample.quantize(colors=255, method=Image.Quantize.MEDIANCUT,
+                              dither=Image.Dither.NONE)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE)
+              for f in frames]
+    # duration per frame in milliseconds; loop=0: repeat for ever
+    images[0].save(path, save_all=True, append_images=images[1:],
+                   duration=round(1000.0 / fps), loop=0)
