@@ -100,11 +100,21 @@ def read_results(path: str | Path) -> Results:
     side = path.with_name(path.stem + ".units.json")
     if not units and side.is_file():
         units = {str(k): str(v) for k, v in json.loads(side.read_text()).items()}
+    width = len(header)
+    try:  # the common case, every row whole and numeric: parsed in one call
+        data = np.array(body, dtype=float)
+    except ValueError:
+        data = None
+    if data is not None and data.shape == (len(body), width):
+        return Results({name: data[:, i] for i, name in enumerate(header)}, units)
     values = []
     for row in body:
-        if len(row) != len(header) or not all(_is_number(v) for v in row):
+        if len(row) != width:
             break  # a row cut by an interruption ends the readable part
-        values.append([float(v) for v in row])
+        try:
+            values.append([float(v) for v in row])
+        except ValueError:
+            break  # so does a row with a field that is not a number
     data = np.array(values, dtype=float).reshape(-1, len(header))
     return Results({name: data[:, i] for i, name in enumerate(header)}, units)
 

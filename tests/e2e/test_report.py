@@ -86,6 +86,18 @@ def test_read_results_stops_at_a_row_cut_by_a_kill(tmp_path):
     assert r.units["speed"] == "m/s"
 
 
+@pytest.mark.parametrize("body, kept", [
+    ("0,1,2\n1,2\n2,3,4\n", [0.0]),        # a short row ends the readable part
+    ("0,1,2\n1,x,3\n2,3,4\n", [0.0]),      # so does a field that is not a number
+    ("0,1\n1,2\n2,3\n", []),              # every row short: none is a result, even when
+])                                         # the values would fill whole rows of the header
+def test_read_results_stops_at_a_short_or_unreadable_row(tmp_path, body, kept):
+    path = tmp_path / "r.csv"
+    path.write_text("time,a,b\n" + body)
+    r = read_results(path)
+    assert r.time.tolist() == kept and r["b"].size == len(kept)
+
+
 def test_read_results_with_a_units_row(tmp_path):
     path = tmp_path / "r.csv"
     path.write_text("time,speed\ns,m/s\n0.0,1.0\n")
