@@ -151,11 +151,10 @@ class EngineMap:
         request : float
             Torque asked for at the crankshaft [N·m].
         """
-        fuel = (clip((request - point.friction) / point.span, point.fuel_min, point.fuel_max)
-                if point.span > 0 else point.fuel_min)
-        torque = point.friction + fuel * point.span
-        return EngineResponse(torque, point.friction + point.fuel_max * point.span,
-                              point.friction + point.fuel_min * point.span,
+        fuel_min, fuel_max, friction, span = point  # locals: the block asks twice a sample
+        fuel = clip((request - friction) / span, fuel_min, fuel_max) if span > 0 else fuel_min
+        torque = friction + fuel * span
+        return EngineResponse(torque, friction + fuel_max * span, friction + fuel_min * span,
                               self._fuel_rate(point, speed, fuel), torque * speed)
 
     @property
@@ -193,7 +192,7 @@ def engine_block(emap: EngineMap, dt: float, *, idle_governor: bool = True,
         w = u[0]
         if w != memo[0]:
             memo[:] = (w, emap.at_speed(w, idle_governor))
-        return tuple(emap.respond(memo[1], w, u[1]))
+        return emap.respond(memo[1], w, u[1])  # a tuple (a named one)
 
     ins = ("engine_speed", "torque_request")
     return block(name, ins, ("engine_torque", "torque_max", "torque_min", "fuel_rate", "power"),

@@ -101,6 +101,12 @@ class InterconnectSchedule:
         self._prepare()
         self.source = ""
         self._compiled: Callable[..., tuple[list[float], list[float]]] | None = None
+        #: After :meth:`compile`: ``(t, x, u) -> (y, kept)``, the outputs and what the state
+        #: update reads from the pass, and ``(t, x, kept) -> x_next``, the update from them;
+        #: together the same as the compiled evaluator, for a host that asks for the outputs
+        #: at several inputs and steps from the last only (a master's refresh).
+        self.outputs_fn: Callable[..., tuple[list[float], tuple[Any, ...]]] | None = None
+        self.update_fn: Callable[..., list[float]] | None = None
 
     # -- construction -------------------------------------------------------------------------
     def _build_schedule(self, full: np.ndarray) -> tuple[_Call, ...]:
@@ -256,6 +262,10 @@ class InterconnectSchedule:
         """A function ``(t, x, u) -> (y, x_next)``: system outputs and next state (derivative
         for a continuous system) in one pass, generated from this schedule.
 
+        The same pass is also generated in two parts, :attr:`outputs_fn` and
+        :attr:`update_fn`: the outputs with the block inputs the state updates read, then the
+        updates from those (the same calls with the same values, so the same results).
+
         Returns
         -------
         callable
@@ -293,6 +303,7 @@ class InterconnectSchedule:
         lines = ["def evaluate(t, x, u):"]
         if n_u:
             lines.append("    " + "".join(f"u{i}, " for i in range(n_u)) + "= u")
+        first_call = len(lines)
         for ci, call in enumerate(self._calls):
             bi = call.block
             a, b = self._x_slices[bi]
@@ -309,13 +320,31 @@ class InterconnectSchedule:
 
         ys = [expr(r, out_sig) for r in self._y_plan[1]]
         lines.append("    y = [" + ", ".join(ys) + "]")
+        passes = lines[first_call:]  # the block calls and y: shared by evaluate and outputs
         lines.append("    xn = list(x)")
+        kept, updates = [], []
         for bi in self._stateful:
             a, b = self._x_slices[bi]
             env[f"g{bi}"], env[f"q{bi}"] = blocks[bi].updfcn, blocks[bi]._current_params
             lines.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], {block_args(bi)}, q{bi})")
+            kept.append(block_args(bi))
+            updates.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], k{bi}, q{bi})")
         lines.append("    return y, xn")
+        # the same pass in two parts: outputs (with the update's block inputs), then update
+        lines.append("")
+        lines.append("def outputs(t, x, u):")
+        lines.extend(lines[1:first_call])
+        lines.extend(passes)
+        lines.append("    return y, (" + "".join(f"{k}, " for k in kept) + ")")
+        lines.append("")
+        lines.append("def update(t, x, kept):")
+        if kept:
+            lines.append("    " + "".join(f"k{bi}, " for bi in self._stateful) + "= kept")
+        lines.append("    xn = list(x)")
+        lines.extend(updates)
+        lines.append("    return xn")
         self.source = "\n".join(lines) + "\n"
         exec(compile(self.source, f"<schedule {self.sys.name}>", "exec"), env)
         self._compiled = env["evaluate"]
+        self.outputs_fn, self.update_fn = env["outputs"], env["update"]
         return self._compiled

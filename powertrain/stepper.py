@@ -10,7 +10,10 @@ with fixed-step RK4 sub-steps no longer than ``max_internal_step``.
 Interconnections of blocks that declare their direct feedthrough are evaluated through
 :class:`powertrain.schedule.InterconnectSchedule` (one compiled, ordered pass per sample for
 outputs and update together, the same equations as python-control's fixed-point sweep); any
-other system through its own ``_rhs``/``_out``.
+other system through its own ``_rhs``/``_out``. Outputs asked for are kept with the block
+inputs the state update reads, so a step from the same time and input runs only the update:
+a master that asks for the outputs after the step and again after refreshing the inputs
+pays for one update per sample, not two.
 """
 
 from __future__ import annotations
@@ -109,7 +112,11 @@ class IOSystemStepper:
         self._x: list[float] = x.tolist()
         self._schedule = _fast_schedule(sys)
         self._compiled = self._schedule.compile() if self._schedule is not None else None
-        self._cache: tuple[float, tuple[float, ...], tuple[list[float], list[float]]] | None = None
+        if self._schedule is not None:
+            self._outputs_fn = self._schedule.outputs_fn
+            self._update_fn = self._schedule.update_fn
+        # (t, u, outputs, what the update reads) of the last outputs at the current state
+        self._cache: tuple[float, tuple[float, ...], list[float], tuple[Any, ...]] | None = None
 
     # -- state --------------------------------------------------------------------------------
     @property
@@ -139,14 +146,24 @@ class IOSystemStepper:
                     raise StepperError(t, self.name, f"input '{name}' is {v}")
         return uu
 
-    def _evaluate(self, t: float, uu: tuple[float, ...]) -> tuple[list[float], list[float]]:
-        """Outputs and next state at the current state, cached for the same (t, u)."""
+    def _outputs_at(self, t: float, uu: tuple[float, ...]) -> list[float]:
+        """Outputs at the current state, cached with what the update reads for the same
+        (t, u): a host asks for outputs at several inputs (a master's refresh after the step)
+        and steps from the last, so the update runs once per sample, not once per ask."""
         c = self._cache
         if c is not None and c[0] == t and c[1] == uu:
             return c[2]
-        r = self._compiled(t, self._x, uu)
-        self._cache = (t, uu, r)
-        return r
+        y, kept = self._outputs_fn(t, self._x, uu)
+        self._cache = (t, uu, y, kept)
+        return y
+
+    def _next_state(self, t: float, uu: tuple[float, ...]) -> list[float]:
+        """The state after the sample at ``t`` with ``u``: from the cached outputs' pass when
+        it was at the same (t, u), else one whole pass."""
+        c = self._cache
+        if c is not None and c[0] == t and c[1] == uu:
+            return self._update_fn(t, self._x, c[3])
+        return self._compiled(t, self._x, uu)[1]
 
     def outputs(self, t: float, u: Any) -> np.ndarray:
         """Outputs y(t, x, u) at the current state.
@@ -165,7 +182,7 @@ class IOSystemStepper:
         """
         uu = self._check_input(t, u)
         if self._compiled is not None:
-            values = self._evaluate(t, uu)[0]
+            values = self._outputs_at(t, uu)
             y = np.array(values, dtype=float)
             if math.isfinite(sum(values)):  # one test on the list (cheaper than y.sum())
                 return y
@@ -221,7 +238,7 @@ class IOSystemStepper:
                                f"k × {ts:.9g} s")
         ev = self._compiled
         if ev is not None:
-            self._x = self._evaluate(k0 * ts, uu)[1]
+            self._x = self._next_state(k0 * ts, uu)
             for k in range(k0 + 1, k0 + n):
                 self._x = ev(k * ts, self._x, uu)[1]
             self._cache = None

@@ -679,6 +679,8 @@ class _VrBuffers:
     def read(self) -> np.ndarray:
         py = self._py
         if py is not None:
+            if FAST_ACCESS:  # the slave's output vector where it serves one
+                return py[0].get_real_array(py[1])
             return np.array(py[0].get_real_list(py[1]), dtype=float)
         if getattr(self._fmu, "in_process", False):
             return self._read_in_process()

@@ -33,6 +33,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from fmpy.fmi1 import FMICallException
 
 _OK, _WARNING, _DISCARD, _ERROR, _FATAL = 0, 1, 2, 3, 4
@@ -116,6 +117,8 @@ class InProcessFmu:
                              visible=False)
         except Exception as exc:
             raise FMICallException(function="fmi2Instantiate", status=_FATAL) from exc
+        # an FMU built before the slave had it reads its outputs as a list
+        self._output_array = getattr(self.slave, "_output_array", None)
         self._drain()
 
     # -- the boundary -----------------------------------------------------------------
@@ -191,7 +194,7 @@ class InProcessFmu:
     def fmi2FreeInstance(self, component: Any) -> None:
         """Drop the slave."""
         self._drain()
-        self.slave = None
+        self.slave = self._output_array = None
 
     def freeLibrary(self) -> None:
         """Nothing to unload."""
@@ -239,6 +242,19 @@ class InProcessFmu:
     def get_real_list(self, vrs: list[int]) -> list[float]:
         """Real values of ``vrs`` (the per-step read: its method known, not looked up)."""
         return self._get("fmi2GetReal", self.slave.get_real, vrs)
+
+    def get_real_array(self, vrs: list[int]) -> np.ndarray:
+        """Real values of ``vrs`` as a new float64 array: the model's output vector copied
+        when the slave serves all its outputs as one (``GuardedSlave._output_array``, issue 14;
+        the same values), else :meth:`get_real_list`'s list converted."""
+        vector = self._output_array
+        if vector is not None:
+            got = self._call("fmi2GetReal", vector, vrs)
+            if self.slave.log_queue:
+                self._finish("fmi2GetReal", _OK)
+            if got is not None:
+                return got.copy()
+        return np.array(self.get_real_list(vrs), dtype=float)
 
     def set_real_list(self, vrs: list[int], values: list[float]) -> None:
         """Set Real ``vrs`` (the per-step write: its method known, not looked up)."""

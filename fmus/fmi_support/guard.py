@@ -27,6 +27,8 @@ from operator import itemgetter
 from pathlib import Path
 from typing import Any, ClassVar, NamedTuple
 
+import numpy as np
+
 from .resources import resource_path
 from .signals import Parameter, Signal
 from .snapshot import Snapshot, SnapshotError
@@ -130,6 +132,10 @@ class GuardedSlave:
         self._started_with: dict[str, Any] | None = None  # parameters the model was built with
         self._inputs_dirty = False
         self._vector_step = False  # the model's step gives its outputs as one vector
+        # that vector as the last step gave it (float64, in output order), while the stored
+        # outputs are its values; None when they came any other way
+        self._output_vector: Any = None
+        self._vector_vrs: list[int] | None = None  # value references read as the vector
         self._end_requested = ""  # why the model asks the host to end the simulation
         self._values: dict[str, Any] = {}
         self._by_vr: dict[int, Declared] = {}
@@ -210,7 +216,9 @@ class GuardedSlave:
         """Log ``message`` with status warning (hosts show it without debug logging)."""
         self.log(f"{self.instance_name}: {message}", self._WARNING_STATUS)
 
-    def _guarded(self, what: str, fn: Any, *args: Any) -> Any:
+    def _guarded(self, what: str | float, fn: Any, *args: Any) -> Any:
+        """``fn(*args)``, any exception logged as an error naming ``what`` (a text, or the
+        model time [s] for ``"t = ... s"``, formatted only when it fails)."""
         try:
             return fn(*args)
         except SlaveError as exc:
@@ -218,9 +226,9 @@ class GuardedSlave:
         except (ValueError, OSError, LookupError, ArithmeticError, RuntimeError) as exc:
             # the model's own errors (ParameterError, DataFileError, StepError) name
             # what and where; keep their message
-            self._fail(f"{what}: {exc}")
+            self._fail(f"{_what(what)}: {exc}")
         except Exception as exc:  # anything else is a bug; still never a crash of the host
-            self._fail(f"{what}: internal error {type(exc).__name__}: {exc}")
+            self._fail(f"{_what(what)}: internal error {type(exc).__name__}: {exc}")
         return None
 
     # ---------------------------------------------------------------- FMI entry points
@@ -271,6 +279,7 @@ class GuardedSlave:
         return True
 
     def _store_outputs(self, outputs: Mapping[str, float], t: float) -> None:
+        self._output_vector = None
         names = self._output_names
         values = list(map(float, self._output_getter(outputs)))  # C loops, ~200 a step
         if math.isfinite(sum(values)):  # one test for all (an overflow goes the long way)
@@ -305,16 +314,19 @@ class GuardedSlave:
             self._fail(f"doStep refused: communication point {current_time!r} s does not "
                        f"match the instance time {self._time!r} s")
             return False
-        result = self._guarded(f"t = {current_time:.9g} s", self._do_step, current_time,
-                               step_size)
+        result = self._guarded(current_time, self._do_step, current_time, step_size)
         return result is not None
 
     def _do_step(self, t: float, dt: float) -> bool:
         inputs = {name: self._values[name] for name in self._inputs}
         if FAST_ACCESS and self._vector_step:
-            values = self._step_values(t, dt, inputs).tolist()
+            self._output_vector = None
+            vector = self._step_values(t, dt, inputs)
+            values = vector.tolist()
             self._time = t + dt
             self._store_output_list(values, self._time)
+            if vector.dtype == _FLOAT64 and vector.ndim == 1:  # what the values were read from
+                self._output_vector = vector
         else:
             outputs = self._step(t, dt, inputs)
             self._time = t + dt
@@ -349,6 +361,26 @@ class GuardedSlave:
                 self._guarded(f"t = {self._time:.9g} s", self._store_outputs, outputs,
                               self._time)
             self._inputs_dirty = False
+
+    def _output_array(self, vrs: list[int]) -> Any:
+        """The Real outputs ``vrs`` as one new float64 array, when ``vrs`` are all the outputs in
+        port order and the model's last step gave them as one vector (the in-process host's
+        per-step read, issue 14): the vector itself, whose values the outputs stored are, so
+        the same values as :meth:`_get` gives. None otherwise: read them with ``get_real``.
+        The caller must not write to the array.
+        """
+        if not FAST_ACCESS:
+            return None
+        self._refresh_outputs()  # as a get of outputs does (recomputes only with feedthrough)
+        vector = self._output_vector
+        if vector is None:
+            return None
+        if vrs != self._vector_vrs:
+            plan = self._get_plan(vrs, "Real")
+            if plan is None or plan[0] != self._output_names:
+                return None
+            self._vector_vrs = list(vrs)
+        return vector
 
     def _get(self, vrs: Sequence[int], type_: str) -> list[Any]:
         """Values of the variables ``vrs`` (an array contributes all its elements)."""
@@ -517,6 +549,7 @@ class GuardedSlave:
                 self._started_with = dict(started_with)
             if started_with is not None:
                 self._load_model(state.model)
+            self._output_vector = None
             self._values.update(a["values"])
             self._time = float(a["time"])
             self._phase = Phase(a["phase"])
@@ -543,6 +576,15 @@ class GuardedSlave:
             return Snapshot.from_bytes(data)
         except SnapshotError as exc:
             return Snapshot("<invalid: " + str(exc) + ">", {}, b"")
+
+
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _what(what: str | float) -> str:
+    """What :meth:`GuardedSlave._guarded` was doing, for a message: the text, or a model time
+    [s] as ``"t = ... s"``."""
+    return what if isinstance(what, str) else f"t = {what:.9g} s"
 
 
 def _check_parameter(p: Parameter, value: Any) -> None:

@@ -130,3 +130,51 @@ def test_fmus_not_built_here_keep_the_shared_library(c_fmus, tmp_path) -> None:
             component.do_step(0.0, 0.01)
         finally:
             component.terminate()
+
+
+def test_outputs_served_as_the_model_vector_equal_the_values_read(tmp_path) -> None:
+    """In process, all outputs are read as the model's output vector (``_output_array``,
+    issue 14): bit for bit what ``get_real`` gives, after every step; a copy (the caller may
+    write to it); dropped after a restored state until the next step, and not used with the
+    fast paths off."""
+    scenario = load_scenario(SCENARIOS / "ditch_superelement.toml",
+                             overrides=["master.stop_time=0.01", *_NO_PLOTS])
+    (tmp_path / run_module.TERRAIN_FILE).write_text(run_module.terrain_file_text(scenario))
+    component = run_module.vehicle_from_fmu(scenario, tmp_path)
+    try:
+        component.initialise(0.0)
+        assert component.in_process
+        slave = component._fmu.slave
+        vrs = component._out_vr._py[1]
+        u = np.array([4000.0, 3500.0, 0.0, 0.0, 0.0])
+
+        def listed() -> bytes:
+            return np.array(slave.get_real(vrs), dtype=float).tobytes()
+
+        assert slave._output_array(vrs) is None  # no step yet: the values as stored
+        assert component.get_outputs().tobytes() == listed()
+        for k in range(4):
+            component.set_inputs(u)
+            component.do_step(k * 1e-3, 1e-3)
+            assert slave._output_array(vrs) is not None
+            served = component.get_outputs()
+            assert served.tobytes() == listed()
+            served[:] = 0.0
+            assert component.get_outputs().tobytes() == listed()
+        assert np.ptp(component.get_outputs()) > 0.0
+        state = component.save_state()
+        component.do_step(4e-3, 1e-3)
+        component.restore_state(state)
+        assert slave._output_array(vrs) is None
+        assert component.get_outputs().tobytes() == listed()
+        component.do_step(4e-3, 1e-3)
+        assert slave._output_array(vrs) is not None
+        assert slave._output_array(vrs[:-1]) is None  # not all the outputs: the list
+        _set_fast_access(False)
+        try:
+            assert slave._output_array(vrs) is None
+            assert component.get_outputs().tobytes() == listed()
+        finally:
+            _set_fast_access(True)
+    finally:
+        component.terminate()

@@ -91,3 +91,33 @@ def test_declared_system_feedthrough_covers_every_direct_dependence(name: str) -
                    if a != b}
         undeclared = {o for o in changed if inp not in sys.feedthrough[o]}
         assert not undeclared, f"{inp} changes {undeclared} but is not declared"
+
+
+@pytest.mark.parametrize("name", registry.known_names())
+def test_outputs_then_update_equal_the_one_pass_bit_for_bit(name: str) -> None:
+    """The compiled pass in two parts (outputs with what the update reads, then the update)
+    gives the one-pass evaluator's outputs and next state exactly; and a stepper asked for
+    outputs at two inputs before each step (as a master's refresh asks) follows the same
+    states and outputs as one asked once."""
+    sys = load(name)
+    sched = InterconnectSchedule(sys)
+    evaluate = sched.compile()
+    asked, plain = IOSystemStepper(sys), IOSystemStepper(sys)
+    rng = np.random.default_rng(11)
+    dt = float(sys.dt)
+    for k in range(1500):
+        drive = [10, 15, 40, 40, 0.1] if k % 500 < 300 else [
+            rng.uniform(-2, 20), rng.uniform(-3, 25), rng.uniform(-5, 80), rng.uniform(-5, 80),
+            rng.uniform(-1, 1)]
+        u, other = np.array(drive, dtype=float), np.array(drive, dtype=float) + 0.5
+        x = plain.state.tolist()
+        y, x_next = evaluate(k * dt, x, tuple(u.tolist()))
+        y2, kept = sched.outputs_fn(k * dt, x, tuple(u.tolist()))
+        assert y2 == y and sched.update_fn(k * dt, x, kept) == x_next
+        asked.outputs(k * dt, other)  # a stale ask, then the inputs the step is taken with
+        y_asked = asked.outputs(k * dt, u)
+        asked.advance(k * dt, dt, u)
+        plain.advance(k * dt, dt, u)
+        assert y_asked.tolist() == y
+        np.testing.assert_array_equal(asked.state, plain.state)
+        np.testing.assert_array_equal(plain.state, x_next)
