@@ -10,8 +10,9 @@ blocks' declared direct feedthrough (``block.feedthrough``: output name -> input
 refused when the schedule is built.
 
 :meth:`InterconnectSchedule.compile` goes one step further: it writes that ordered pass out as
-straight-line Python (one local variable per signal, the connection gains inlined, constant
-state slices) and compiles it once, so a sample costs little more than the block functions
+straight-line Python (one local variable per signal, unpacked from each block's outputs, the
+connection gains inlined, constant state slices, an empty tuple as the state of a block
+without one) and compiles it once, so a sample costs little more than the block functions
 themselves. The generated source is kept in ``schedule.source`` for inspection.
 """
 
@@ -295,6 +296,9 @@ class InterconnectSchedule:
                 parts.append(v if g == 1.0 else f"-{v}" if g == -1.0 else f"{g!r}*{v}")
             return " + ".join(parts).replace("+ -", "- ")
 
+        def state(a: int, b: int) -> str:  # a block's slice of the state (none: empty)
+            return f"x[{a}:{b}]" if b > a else "()"
+
         def block_args(bi: int) -> str:
             _, rows = self._in_plans[bi]
             items = [expr(r, sig) for r in rows]
@@ -308,10 +312,12 @@ class InterconnectSchedule:
             bi = call.block
             a, b = self._x_slices[bi]
             env[f"f{ci}"], env[f"p{ci}"] = blocks[bi].outfcn, blocks[bi]._current_params
-            lines.append(f"    y = f{ci}(t, x[{a}:{b}], {block_args(bi)}, p{ci})")
-            for k, g in zip(call.out_local, call.out_global, strict=True):
-                lines.append(f"    s{g} = y[{k}]")
-                done.add(g)
+            # the outputs unpacked into their signals (those this call does not give: _)
+            taken = dict(zip(call.out_local, call.out_global, strict=True))
+            targets = "".join(f"s{taken[k]}, " if k in taken else "_, "
+                              for k in range(blocks[bi].noutputs))
+            lines.append(f"    {targets}= f{ci}(t, {state(a, b)}, {block_args(bi)}, p{ci})")
+            done.update(taken.values())
         # system outputs read [block outputs, block inputs]
         in_rows = [r for bi in range(len(blocks)) for r in self._in_plans[bi][1]]
 
