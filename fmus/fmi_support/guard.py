@@ -132,9 +132,11 @@ class GuardedSlave:
         self._started_with: dict[str, Any] | None = None  # parameters the model was built with
         self._inputs_dirty = False
         self._vector_step = False  # the model's step gives its outputs as one vector
-        # that vector as the last step gave it (float64, in output order), while the stored
-        # outputs are its values; None when they came any other way
+        # that vector as the last step gave it (float64, in output order, all finite), while
+        # the outputs are its values; None when they came any other way. Pending: not yet
+        # written into the value dict (that is done when a value is first read)
         self._output_vector: Any = None
+        self._outputs_pending = False
         self._vector_vrs: list[int] | None = None  # value references read as the vector
         self._end_requested = ""  # why the model asks the host to end the simulation
         self._values: dict[str, Any] = {}
@@ -279,7 +281,7 @@ class GuardedSlave:
         return True
 
     def _store_outputs(self, outputs: Mapping[str, float], t: float) -> None:
-        self._output_vector = None
+        self._output_vector, self._outputs_pending = None, False
         names = self._output_names
         values = list(map(float, self._output_getter(outputs)))  # C loops, ~200 a step
         if math.isfinite(sum(values)):  # one test for all (an overflow goes the long way)
@@ -320,19 +322,30 @@ class GuardedSlave:
     def _do_step(self, t: float, dt: float) -> bool:
         inputs = {name: self._values[name] for name in self._inputs}
         if FAST_ACCESS and self._vector_step:
-            self._output_vector = None
-            vector = self._step_values(t, dt, inputs)
-            values = vector.tolist()
+            vector = self._step_values(t, dt, inputs)  # raises: the last outputs stay
             self._time = t + dt
-            self._store_output_list(values, self._time)
-            if vector.dtype == _FLOAT64 and vector.ndim == 1:  # what the values were read from
-                self._output_vector = vector
+            if (vector.dtype == _FLOAT64 and vector.shape == (len(self._output_names),)
+                    and math.isfinite(_sum(vector))):
+                # the outputs: written into the value dict when one is read (_sync_outputs)
+                self._output_vector, self._outputs_pending = vector, True
+            else:  # stored now over the last ones; a non-finite output is named
+                self._sync_outputs()
+                self._output_vector = None
+                self._store_output_list(vector.tolist(), self._time)
         else:
             outputs = self._step(t, dt, inputs)
             self._time = t + dt
             self._store_outputs(outputs, self._time)
         self._inputs_dirty = False
         return True
+
+    def _sync_outputs(self) -> None:
+        """Write the last step's output vector into the value dict if it is not yet there
+        (done when a value is read, not at every step: an in-process host reads the vector)."""
+        if self._outputs_pending:
+            self._outputs_pending = False
+            self._values.update(zip(self._output_names, self._output_vector.tolist(),
+                                    strict=True))
 
     def _store_output_list(self, values: list[float], t: float) -> None:
         """:meth:`_store_outputs` for the outputs as a list of floats in output order."""
@@ -365,8 +378,9 @@ class GuardedSlave:
     def _output_array(self, vrs: list[int]) -> Any:
         """The Real outputs ``vrs`` as one new float64 array, when ``vrs`` are all the outputs in
         port order and the model's last step gave them as one vector (the in-process host's
-        per-step read, issue 14): the vector itself, whose values the outputs stored are, so
-        the same values as :meth:`_get` gives. None otherwise: read them with ``get_real``.
+        per-step read, issue 14): the vector itself, whose values the outputs are (the value
+        dict gets them when a value is read), so the same values as :meth:`_get` gives. None
+        otherwise: read them with ``get_real``.
         The caller must not write to the array.
         """
         if not FAST_ACCESS:
@@ -384,6 +398,7 @@ class GuardedSlave:
 
     def _get(self, vrs: Sequence[int], type_: str) -> list[Any]:
         """Values of the variables ``vrs`` (an array contributes all its elements)."""
+        self._sync_outputs()
         if FAST_ACCESS:
             key = (type_, *vrs)
             if key not in self._get_plans:
@@ -513,6 +528,7 @@ class GuardedSlave:
 
     def _get_fmu_state(self) -> Snapshot | None:
         try:
+            self._sync_outputs()
             model = self._save_model() if self._started_with is not None else b""
             return Snapshot(
                 type(self).__name__,
@@ -549,7 +565,7 @@ class GuardedSlave:
                 self._started_with = dict(started_with)
             if started_with is not None:
                 self._load_model(state.model)
-            self._output_vector = None
+            self._output_vector, self._outputs_pending = None, False
             self._values.update(a["values"])
             self._time = float(a["time"])
             self._phase = Phase(a["phase"])
@@ -579,6 +595,7 @@ class GuardedSlave:
 
 
 _FLOAT64 = np.dtype(np.float64)
+_sum = np.add.reduce  # ndarray.sum without its Python wrapper (a call per step)
 
 
 def _what(what: str | float) -> str:

@@ -162,12 +162,21 @@ def test_outputs_served_as_the_model_vector_equal_the_values_read(tmp_path) -> N
             served[:] = 0.0
             assert component.get_outputs().tobytes() == listed()
         assert np.ptp(component.get_outputs()) > 0.0
+        component.do_step(4e-3, 1e-3)  # the outputs not read since: the FMU state has them
+        served = component.get_outputs()
         state = component.save_state()
-        component.do_step(4e-3, 1e-3)
+        saved = state[1].adapter["values"]
+        assert np.array([saved[p.name] for p in component.outputs]).tobytes() == served.tobytes()
+        component.do_step(5e-3, 1e-3)
+        component.restore_state(state)
+        assert slave._output_array(vrs) is None
+        assert component.get_outputs().tobytes() == served.tobytes() == listed()
+        state = component.save_state()
+        component.do_step(5e-3, 1e-3)
         component.restore_state(state)
         assert slave._output_array(vrs) is None
         assert component.get_outputs().tobytes() == listed()
-        component.do_step(4e-3, 1e-3)
+        component.do_step(5e-3, 1e-3)
         assert slave._output_array(vrs) is not None
         assert slave._output_array(vrs[:-1]) is None  # not all the outputs: the list
         _set_fast_access(False)
