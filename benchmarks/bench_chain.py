@@ -24,7 +24,13 @@ and ``standard`` (also ``FAST_ACCESS`` of :mod:`fmus.fmi_support.guard` and of
 :mod:`cosim.components.fmu` off). The results helper process's CPU time is printed apart: it
 runs beside the chain, on another core when there is one.
 
-    .venv/bin/python benchmarks/bench_chain.py [--seconds 2] [--repeat 3] [--compare]
+``--split`` runs the fast case once more with every component call, the results file and
+the model timed in thread CPU time, and prints the CPU split per macro step: each
+component's set_inputs/do_step/get_outputs (the vehicle less the model: the FMU wrapper and
+the slave's checks), the results file, the model, and the master's own (the rest). The
+probe's own clock reads (about a dozen a step) land in the parts, so read them as shares.
+
+    .venv/bin/python benchmarks/bench_chain.py [--seconds 2] [--repeat 3] [--compare] [--split]
 
 Warm caches assumed (run ``cosim run scenarios/ditch_superelement.toml`` once first).
 """
@@ -71,8 +77,9 @@ def _scenario(seconds: float):
                                               "plots.animation=false"])
 
 
-def run_chain(seconds: float) -> dict:
-    """One chain run; wall time per macro step and per component [s]."""
+def run_chain(seconds: float, split: bool = False) -> dict:
+    """One chain run; wall time per macro step and per component [s]; with ``split``, also
+    thread CPU time per component call, results file and model (``"split"``) [s]."""
     from cosim import run as run_module
     from cosim.master.observers import CsvWriter
 
@@ -87,7 +94,13 @@ def run_chain(seconds: float) -> dict:
                                           strings=w.string_labels))
         cpu = _CpuClock()
         master.observers.append(cpu)
-        model = _ModelClock()
+        parts: dict[str, float] = {}
+        if split:
+            for comp in comps:
+                for attr in ("set_inputs", "do_step", "get_outputs"):
+                    _time_calls(comp, attr, parts, comp.name)
+            _time_calls(master.observers[-2], "record", parts, "results file")
+        model = _ModelClock(time.thread_time if split else time.process_time)
         children = resource.getrusage(resource.RUSAGE_CHILDREN)
         try:
             result = master.run(seconds)
@@ -97,12 +110,89 @@ def run_chain(seconds: float) -> dict:
         helper = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
         if not result.ok:
             raise SystemExit(f"chain run failed: {result.error}")
+        alone = master_alone(scenario, comps, seconds) if split else 0.0
         n = result.macro_steps
         loop = result.wall_time - result.init_time
         return {"steps": n, "per_step": (cpu.last - cpu.first) / n, "wall_per_step": loop / n,
                 "model": model.cpu / n, "helper": helper / n,
                 "components": {k: v / n for k, v in result.component_time.items()},
+                "split": {k: v / n for k, v in parts.items()}, "master alone": alone,
                 "scenario": scenario}
+
+
+def _time_calls(obj: object, attr: str, into: dict[str, float], key: str) -> None:
+    """Wrap ``obj.attr`` so that its thread CPU time adds to ``into[key]`` [s] and its calls
+    to ``into[key + " calls"]``."""
+    clock, original = time.thread_time, getattr(obj, attr)
+    calls = key + " calls"
+
+    def timed(*args):
+        c0 = clock()
+        try:
+            return original(*args)
+        finally:
+            into[key] = into.get(key, 0.0) + clock() - c0
+            into[calls] = into.get(calls, 0) + 1
+
+    setattr(obj, attr, timed)
+
+
+def master_alone(scenario, components, seconds: float) -> float:
+    """The master's own CPU time per macro step [s]: the chain's components, ports, wiring
+    and algorithm, each component replaced by one whose calls do nothing (its outputs a
+    constant vector), the same observers as the chain (a results file)."""
+    from cosim import run as run_module
+    from cosim.components.base import Component
+    from cosim.master.observers import CsvWriter
+
+    class Noop(Component):
+        def __init__(self, real: Component) -> None:
+            super().__init__(real.name)
+            self._set_ports(list(real.ports))
+            self._y = np.zeros(len(real.outputs))
+
+        def initialise(self, t0: float) -> None:
+            pass
+
+        def set_inputs(self, values: np.ndarray) -> None:
+            self._u = values
+
+        def do_step(self, t: float, h: float) -> None:
+            pass
+
+        def get_outputs(self) -> np.ndarray:
+            return self._y.copy()
+
+    master = run_module.system_master(scenario, [Noop(c) for c in components])
+    with tempfile.TemporaryDirectory(prefix="bench_chain_") as tmp:
+        master.observers.append(CsvWriter(Path(tmp) / "results.csv", every=1,
+                                          strings=master.wiring.string_labels))
+        cpu = _CpuClock()
+        master.observers.append(cpu)
+        result = master.run(seconds)
+        return (cpu.last - cpu.first) / result.macro_steps
+
+
+def _probe_cost(n: int = 20000) -> tuple[float, float]:
+    """What :func:`_time_calls` adds to one call [s]: inside the timed window (counted in the
+    part) and outside it (counted in the caller), from a wrapped and a bare no-op."""
+
+    class Noop:
+        def call(self, *args):
+            return None
+
+    bare, wrapped, parts = Noop(), Noop(), {}
+    _time_calls(wrapped, "call", parts, "noop")
+    clock = time.thread_time
+    c0 = clock()
+    for _ in range(n):
+        bare.call(0)
+    c1 = clock()
+    for _ in range(n):
+        wrapped.call(0)
+    c2 = clock()
+    inside = parts["noop"] / n
+    return inside, max(0.0, (c2 - c1 - (c1 - c0)) / n - inside)
 
 
 class _ModelClock:
@@ -110,8 +200,8 @@ class _ModelClock:
     (the Vehicle API's step: compiled kernel plus the model's own Python), process CPU time
     [s]."""
 
-    def __init__(self) -> None:
-        self.cpu, self.patched = 0.0, []
+    def __init__(self, clock=time.process_time) -> None:
+        self.cpu, self.patched, self.clock = 0.0, [], clock
         # the FMU may run its own copy of the package: wrap every loaded copy of the slave
         for name, module in list(sys.modules.items()):
             if name.endswith("tracked_vehicle.fmu.slave"):
@@ -124,7 +214,7 @@ class _ModelClock:
                 self._wrap_one(cls, attr)
 
     def _wrap_one(self, cls: type, attr: str) -> None:
-        clock, original = time.process_time, getattr(cls, attr)
+        clock, original = self.clock, getattr(cls, attr)
 
         def timed(slave, t, dt, inputs):
             c0 = clock()
@@ -165,6 +255,8 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=3, help="runs per case (median shown)")
     parser.add_argument("--compare", action="store_true",
                         help="fast FMU paths on and off, interleaved")
+    parser.add_argument("--split", action="store_true",
+                        help="also one run with the CPU time split by component call")
     args = parser.parse_args()
     cases = tuple(CASES) if args.compare else ("fast",)
     first = run_chain(args.seconds)  # warm-up
@@ -195,6 +287,31 @@ def main() -> None:
         print(f"      wall split (us/step): {parts}, master and results file "
               f"{master_own * 1e6:.1f} (wall {r['wall_per_step'] * 1e6:.1f}); results "
               f"helper process CPU {r['helper'] * 1e6:.1f}")
+    if args.split:
+        _set_fast(True)
+        r = run_chain(args.seconds, split=True)
+        inside, outside = _probe_cost()
+        n = r["steps"]
+        # each part less the probe's cost inside its windows; the probe's cost outside them
+        # is in the caller's part: the master's, or the vehicle's for the model's window
+        parts = {k: v - r["split"][k + " calls"] * inside
+                 for k, v in r["split"].items() if not k.endswith(" calls")}
+        probe_calls = sum(v for k, v in r["split"].items() if k.endswith(" calls")) / n
+        model = r["model"] - inside
+        parts["vehicle"] -= r["model"] + outside
+        loop = r["per_step"]
+        master = loop - sum(r["split"][k] for k in parts) - probe_calls * outside
+        rows = [("driver", parts["driver"]), ("power train", parts["powertrain"]),
+                ("vehicle FMU wrapper and the slave's checks", parts["vehicle"]),
+                ("results file", parts["results file"]), ("master (the rest)", master),
+                ("model (TrackedVehicle._step)", model)]
+        probe = loop - sum(v for _, v in rows)
+        print(f"  CPU split of one [fast] run, thread CPU time less the probe's own "
+              f"({inside * 1e6:.2f} + {outside * 1e6:.2f} us a timed call, {probe * 1e6:.1f} "
+              f"us/step in all; chain {loop * 1e6:.1f} us/step with it), us/step:")
+        print("      " + ", ".join(f"{k} {v * 1e6:.1f}" for k, v in rows))
+        print(f"      the master alone (the chain's wiring, components that do nothing, the "
+              f"results file): {r['master alone'] * 1e6:.1f} us/step")
     if args.compare:
         for other in ("csv here", "library", "standard"):
             print(f"  {other} / fast per step: {per[other] / per['fast']:.2f}; overhead "
