@@ -12,10 +12,12 @@ from __future__ import annotations
 
 from bisect import bisect_right
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from itertools import pairwise
 from typing import Any
 
 import control as ct
+import numpy as np
 
 Fn = Callable[[float, Sequence[float], Sequence[float], Mapping[str, Any]], Sequence[float]]
 
@@ -33,6 +35,7 @@ def block(
     initial_state: Sequence[float] = (),
     params: Mapping[str, float] | None = None,
     parameter_bounds: Mapping[str, tuple[float, float]] | None = None,
+    kernel: Kernel | None = None,
 ) -> ct.NonlinearIOSystem:
     """Make a named discrete-time ``control.nlsys`` block with declared feedthrough.
 
@@ -55,6 +58,8 @@ def block(
         names are global in an interconnection, so prefix them with the block name.
     parameter_bounds : mapping, optional
         Physical range ``(lo, hi)`` of each parameter, checked by :class:`IOSystemStepper`.
+    kernel : Kernel, optional
+        The functions' compiled twin (built-in blocks), for a compiled schedule pass.
     """
     unknown = set(feedthrough) - set(outputs)
     if unknown:
@@ -65,9 +70,58 @@ def block(
     sys.parameter_bounds = dict(parameter_bounds or {})
     sys.feedthrough = {k: tuple(v) for k, v in feedthrough.items()}
     sys.initial_state = tuple(float(v) for v in initial_state)
+    sys.kernel = kernel
     if len(sys.initial_state) != len(states):
         raise ValueError(f"block '{name}': {len(states)} states, {len(initial_state)} initial")
     return sys
+
+
+#: Where :func:`square`'s exponent 2.0 is kept in every constants array.
+C_TWO = 0
+
+
+@dataclass(frozen=True)
+class Kernel:
+    """A block's compiled twin (:mod:`powertrain.kernels`, imported only when used).
+
+    Attributes
+    ----------
+    out : str
+        Name of the function in :mod:`powertrain.kernels`, ``out(x, u, c) -> tuple`` of the
+        block's outputs.
+    upd : str or None
+        Name of ``upd(x, u, c) -> tuple``, its next state (None: no state).
+    consts : numpy.ndarray or callable
+        float64 constants (``consts[C_TWO]`` is 2.0), or a function of the block's
+        python-control parameters giving them.
+    """
+
+    out: str
+    upd: str | None
+    consts: np.ndarray | Callable[[Mapping[str, Any]], np.ndarray]
+
+    def constants(self, params: Mapping[str, Any]) -> np.ndarray:
+        """The constants for the block's current python-control ``params`` (a block whose
+        functions read parameters builds them from those)."""
+        return self.consts(params) if callable(self.consts) else self.consts
+
+
+def consts(*values: float | Sequence[float]) -> np.ndarray:
+    """A constants array: 2.0 (for :func:`square`) then ``values`` (numbers, or packed tables
+    from :func:`table_consts`), flattened."""
+    flat = [2.0]
+    for v in values:
+        if isinstance(v, (int, float)):
+            flat.append(float(v))
+        else:
+            flat.extend(float(e) for e in v)
+    return np.array(flat, dtype=np.float64)
+
+
+def table_consts(table) -> list[float]:
+    """A :class:`powertrain.blocks.Table` packed for :func:`table`: its length, abscissae,
+    ordinates and slopes."""
+    return [float(len(table.x)), *table.x, *table.y, *table._slopes]
 
 
 class Table:

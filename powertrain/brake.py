@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import block, clip
+from .blocks import Kernel, block, clip, consts
 
 
 def brake_block(dt: float, *, max_total: float, hold_speed: float, ref_deadband: float,
@@ -49,4 +49,6 @@ def brake_block(dt: float, *, max_total: float, hold_speed: float, ref_deadband:
 
     ins = ("speed", "speed_ref", "steer", "residual")
     return block(name, ins, ("service_brake", "brake_left", "brake_right"), out, dt=dt,
-                 feedthrough={k: ins for k in ("service_brake", "brake_left", "brake_right")})
+                 feedthrough={k: ins for k in ("service_brake", "brake_left", "brake_right")},
+                 kernel=Kernel("brake_out", None,
+                               consts(max_total, hold_speed, ref_deadband, steer_deadband)))

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import control as ct
 
-from .blocks import Table, block
+from .blocks import Kernel, Table, block, consts, table_consts
 from .data import RPM, DataFile
 from .engine import EngineMap
 
@@ -165,4 +165,8 @@ def converter_block(cmap: ConverterMap, emap: EngineMap, dt: float,
                  initial_state=(emap.idle_speed, -1.0),
                  feedthrough={"engine_speed": ("turbine_speed", "engaged"),
                               "turbine_torque": ins, "torque_ratio": ("turbine_speed", "engaged"),
-                              "shaft_power": ins, "turbine_torque_limit": ins})
+                              "shaft_power": ins, "turbine_torque_limit": ins},
+                 kernel=Kernel("converter_out", "converter_upd", consts(
+                     inertia, dt, cmap.engage_ratio, cmap.engage_speed, cmap.release_speed,
+                     OVERRUN_BLEND, _W_MIN, table_consts(cmap.capacity),
+                     table_consts(cmap.torque_ratio))))

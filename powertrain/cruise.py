@@ -12,7 +12,7 @@ import math
 
 import control as ct
 
-from .blocks import block
+from .blocks import Kernel, block, consts
 
 
 def cruise_block(dt: float, kp: float, ki: float = 0.0, tracking_time: float = math.inf,
@@ -45,7 +45,9 @@ def cruise_block(dt: float, kp: float, ki: float = 0.0, tracking_time: float = m
         return block(name, ("speed", "speed_ref"), ("torque_request",),
                      lambda t, x, u, p: (p[k_p] * (u[1] - u[0]),), dt=dt,
                      feedthrough={"torque_request": ("speed", "speed_ref")},
-                     params={k_p: kp}, parameter_bounds={k_p: (0.0, math.inf)})
+                     params={k_p: kp}, parameter_bounds={k_p: (0.0, math.inf)},
+                     kernel=Kernel("cruise_p_out", None,
+                                   lambda p: consts(p[k_p], 0.0, dt, tracking_time)))
 
     def out(t, x, u, p):
         return (p[k_p] * (u[1] - u[0]) + x[0],)
@@ -57,4 +59,6 @@ def cruise_block(dt: float, kp: float, ki: float = 0.0, tracking_time: float = m
                  updfcn=upd, states=("integral",), initial_state=(0.0,), dt=dt,
                  feedthrough={"torque_request": ("speed", "speed_ref")},
                  params={k_p: kp, k_i: ki},
-                 parameter_bounds={k_p: (0.0, math.inf), k_i: (0.0, math.inf)})
+                 parameter_bounds={k_p: (0.0, math.inf), k_i: (0.0, math.inf)},
+                 kernel=Kernel("cruise_pi_out", "cruise_pi_upd",
+                               lambda p: consts(p[k_p], p[k_i], dt, tracking_time)))

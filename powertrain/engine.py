@@ -17,7 +17,7 @@ from typing import NamedTuple
 
 import control as ct
 
-from .blocks import Table, block, clip
+from .blocks import Kernel, Table, block, clip, consts, table_consts
 from .data import RPM, DataFile
 
 
@@ -198,4 +198,9 @@ def engine_block(emap: EngineMap, dt: float, *, idle_governor: bool = True,
     return block(name, ins, ("engine_torque", "torque_max", "torque_min", "fuel_rate", "power"),
                  out, dt=dt, feedthrough={"engine_torque": ins, "torque_max": ins[:1],
                                           "torque_min": ins[:1], "fuel_rate": ins,
-                                          "power": ins})
+                                          "power": ins},
+                 kernel=Kernel("engine_out", None, consts(
+                     emap.idle_speed, emap.idle_band, emap.rated_speed, emap.high_idle_speed,
+                     emap.indicated_efficiency, emap.lower_heating_value,
+                     1.0 if idle_governor else 0.0, table_consts(emap.full_load),
+                     table_consts(emap.friction))))

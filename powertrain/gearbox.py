@@ -16,7 +16,7 @@ from pathlib import Path
 
 import control as ct
 
-from .blocks import block
+from .blocks import Kernel, block, consts
 from .data import RPM, DataFile
 
 
@@ -140,4 +140,5 @@ def gearbox_block(gears: GearSet, dt: float, name: str = "gearbox") -> ct.Nonlin
            "input_torque_limit")
     return block(name, ins, ("input_speed", "drive_torque", "drive_torque_limit"), out, dt=dt,
                  feedthrough={"input_speed": ins[:3], "drive_torque": ins[:4],
-                              "drive_torque_limit": ("ratio", "input_torque_limit")})
+                              "drive_torque_limit": ("ratio", "input_torque_limit")},
+                 kernel=Kernel("gearbox_out", None, consts(eta)))

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import block, clip
+from .blocks import Kernel, block, clip, consts
 
 
 def limiter_block(dt: float, efficiency: float, name: str = "limiter") -> ct.NonlinearIOSystem:
@@ -46,4 +46,5 @@ def limiter_block(dt: float, efficiency: float, name: str = "limiter") -> ct.Non
 
     ins = ("torque_request", "ratio", "torque_ratio", "engaged", "torque_max", "torque_min")
     return block(name, ins, ("engine_torque_request", "load", "saturation"), out, dt=dt,
-                 feedthrough={k: ins for k in ("engine_torque_request", "load", "saturation")})
+                 feedthrough={k: ins for k in ("engine_torque_request", "load", "saturation")},
+                 kernel=Kernel("limiter_out", None, consts(efficiency)))

@@ -108,6 +108,7 @@ class InterconnectSchedule:
         #: at several inputs and steps from the last only (a master's refresh).
         self.outputs_fn: Callable[..., tuple[list[float], tuple[Any, ...]]] | None = None
         self.update_fn: Callable[..., list[float]] | None = None
+        self._numba: tuple[Callable[..., Any], ...] | None = None  # () when not possible
 
     # -- construction -------------------------------------------------------------------------
     def _build_schedule(self, full: np.ndarray) -> tuple[_Call, ...]:
@@ -274,7 +275,52 @@ class InterconnectSchedule:
         """
         if self._compiled is not None:
             return self._compiled
+        self.source, env = self._source(kernels=None)
+        exec(compile(self.source, f"<schedule {self.sys.name}>", "exec"), env)
+        self._compiled = env["evaluate"]
+        self.outputs_fn, self.update_fn = env["outputs"], env["update"]
+        return self._compiled
+
+    def compile_numba(self) -> tuple[Callable[..., Any], Callable[..., Any],
+                                     Callable[..., Any]] | None:
+        """The pass of :meth:`compile` compiled with numba from the blocks' compiled twins
+        (``block.kernel``, :mod:`powertrain.kernels`): ``(evaluate, outputs, update)`` with
+        the signatures of :meth:`compile`'s, over tuples of floats (``x`` a tuple; ``y``,
+        ``x_next`` tuples). None when a block has no twin (a user's own block: the Python
+        pass serves) or the stateful blocks' states do not follow one another in order.
+
+        The same block functions on the same values, so the same results bit for bit
+        (``tests/powertrain/test_pt_compiled.py``). Compiled once per process (the twins
+        from numba's cache, the pass itself about a second).
+        """
+        if self._numba is not None:
+            return self._numba or None
         blocks = self._blocks
+        slices = [self._x_slices[bi] for bi in self._stateful]
+        covered = [k for a, b in slices for k in range(a, b)]
+        if (any(getattr(b, "kernel", None) is None for b in blocks)
+                or covered != list(range(self.sys.nstates)) or self.sys.nstates == 0):
+            self._numba = ()
+            return None
+        from numba import njit
+
+        from . import kernels
+
+        found = [(getattr(kernels, b.kernel.out),
+                  getattr(kernels, b.kernel.upd) if b.kernel.upd else None,
+                  b.kernel.constants(b._current_params)) for b in blocks]
+        source, env = self._source(kernels=found)
+        exec(compile(source, f"<compiled schedule {self.sys.name}>", "exec"), env)
+        self._numba = tuple(njit(env[name]) for name in ("evaluate", "outputs", "update"))
+        return self._numba
+
+    def _source(self, kernels: list[tuple[Any, Any, np.ndarray]] | None
+                ) -> tuple[str, dict[str, Any]]:
+        """The straight-line source of :meth:`compile` (``kernels`` None: the blocks' Python
+        functions) or of :meth:`compile_numba` (``kernels``: per block its compiled ``out``,
+        ``upd`` and constants), and the names it reads."""
+        blocks = self._blocks
+        compiled = kernels is not None
         n_out = self._n_out
         n_u = self.sys.ninputs
         env: dict[str, Any] = {}
@@ -311,12 +357,16 @@ class InterconnectSchedule:
         for ci, call in enumerate(self._calls):
             bi = call.block
             a, b = self._x_slices[bi]
-            env[f"f{ci}"], env[f"p{ci}"] = blocks[bi].outfcn, blocks[bi]._current_params
+            if compiled:
+                env[f"f{ci}"], _, env[f"p{ci}"] = kernels[bi]
+            else:
+                env[f"f{ci}"], env[f"p{ci}"] = blocks[bi].outfcn, blocks[bi]._current_params
             # the outputs unpacked into their signals (those this call does not give: _)
             taken = dict(zip(call.out_local, call.out_global, strict=True))
             targets = "".join(f"s{taken[k]}, " if k in taken else "_, "
                               for k in range(blocks[bi].noutputs))
-            lines.append(f"    {targets}= f{ci}(t, {state(a, b)}, {block_args(bi)}, p{ci})")
+            time = "" if compiled else "t, "  # the compiled twins take no time
+            lines.append(f"    {targets}= f{ci}({time}{state(a, b)}, {block_args(bi)}, p{ci})")
             done.update(taken.values())
         # system outputs read [block outputs, block inputs]
         in_rows = [r for bi in range(len(blocks)) for r in self._in_plans[bi][1]]
@@ -325,16 +375,28 @@ class InterconnectSchedule:
             return sig(j) if j < n_out else f"({expr(in_rows[j - n_out], sig)})"
 
         ys = [expr(r, out_sig) for r in self._y_plan[1]]
-        lines.append("    y = [" + ", ".join(ys) + "]")
+        if compiled:  # a tuple
+            lines.append("    y = (" + "".join(f"{e}, " for e in ys) + ")")
+        else:
+            lines.append("    y = [" + ", ".join(ys) + "]")
         passes = lines[first_call:]  # the block calls and y: shared by evaluate and outputs
-        lines.append("    xn = list(x)")
-        kept, updates = [], []
+        kept, updates, parts = [], [], []
+        if not compiled:
+            lines.append("    xn = list(x)")
         for bi in self._stateful:
             a, b = self._x_slices[bi]
+            kept.append(block_args(bi))
+            if compiled:  # the next state: the stateful blocks' tuples in state order
+                env[f"g{bi}"], env[f"q{bi}"] = kernels[bi][1], kernels[bi][2]
+                parts.append((f"g{bi}(x[{a}:{b}], {block_args(bi)}, q{bi})",
+                              f"g{bi}(x[{a}:{b}], k{bi}, q{bi})"))
+                continue
             env[f"g{bi}"], env[f"q{bi}"] = blocks[bi].updfcn, blocks[bi]._current_params
             lines.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], {block_args(bi)}, q{bi})")
-            kept.append(block_args(bi))
             updates.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], k{bi}, q{bi})")
+        if compiled:
+            lines.append("    xn = " + (" + ".join(w for w, _ in parts) or "()"))
+            updates = ["    xn = " + (" + ".join(k for _, k in parts) or "()")]
         lines.append("    return y, xn")
         # the same pass in two parts: outputs (with the update's block inputs), then update
         lines.append("")
@@ -346,11 +408,8 @@ class InterconnectSchedule:
         lines.append("def update(t, x, kept):")
         if kept:
             lines.append("    " + "".join(f"k{bi}, " for bi in self._stateful) + "= kept")
-        lines.append("    xn = list(x)")
+        if not compiled:
+            lines.append("    xn = list(x)")
         lines.extend(updates)
         lines.append("    return xn")
-        self.source = "\n".join(lines) + "\n"
-        exec(compile(self.source, f"<schedule {self.sys.name}>", "exec"), env)
-        self._compiled = env["evaluate"]
-        self.outputs_fn, self.update_fn = env["outputs"], env["update"]
-        return self._compiled
+        return "\n".join(lines) + "\n", env

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import block
+from .blocks import Kernel, block, consts
 from .gearbox import GearSet
 
 
@@ -112,4 +112,7 @@ def shift_schedule_block(gears: GearSet, dt: float, *, hold_speed: float, ref_de
                         "sprocket_speed_right", "load"),
                  ("gear", "ratio", "engaged"), out, updfcn=upd,
                  states=("gear", "target_gear", "shift_samples_left", "samples_in_gear"),
-                 dt=dt, initial_state=(0.0, first, 0.0, dwell_samples), feedthrough={})
+                 dt=dt, initial_state=(0.0, first, 0.0, dwell_samples), feedthrough={},
+                 kernel=Kernel("shift_out", "shift_upd", consts(
+                     n, up0, up1, down0, down1, shift_samples, dwell_samples, first, hold_speed,
+                     ref_deadband, steer_deadband, [ratio[g] for g in range(-1, n + 1)])))

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import block
+from .blocks import Kernel, block, consts
 
 
 def pivot_demand_block(dt: float, *, pivot_torque: float, ref_deadband: float,
@@ -39,7 +39,9 @@ def pivot_demand_block(dt: float, *, pivot_torque: float, ref_deadband: float,
         return (req,)
 
     ins = ("cruise_request", "speed_ref", "steer")
-    return block(name, ins, ("torque_request",), out, dt=dt, feedthrough={"torque_request": ins})
+    return block(name, ins, ("torque_request",), out, dt=dt, feedthrough={"torque_request": ins},
+                 kernel=Kernel("pivot_out", None,
+                               consts(pivot_torque, ref_deadband, steer_deadband)))
 
 
 def controlled_differential_block(dt: float, *, steer_brake_max: float, brake_max_side: float,
@@ -74,7 +76,9 @@ def controlled_differential_block(dt: float, *, steer_brake_max: float, brake_ma
             "brake_torque_right")
     return block(name, ins, outs, out, dt=dt,
                  feedthrough={"sprocket_torque_left": ins[:1], "sprocket_torque_right": ins[:1],
-                              "brake_torque_left": ins[1:], "brake_torque_right": ins[1:]})
+                              "brake_torque_left": ins[1:], "brake_torque_right": ins[1:]},
+                 kernel=Kernel("differential_out", None,
+                               consts(steer_brake_max, brake_max_side)))
 
 
 def independent_split_block(dt: float, *, pivot_torque: float, ref_deadband: float,
