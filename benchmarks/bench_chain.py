@@ -16,8 +16,10 @@ master, Gauss–Seidel at the scenario's 1 ms macro step, results written to a C
 The chain and the model are timed in process CPU time (fairer than the wall clock on a
 shared machine); the split is in wall time, so read it as shares.
 
-``--compare`` runs the chain in four cases, interleaved, ``--repeat`` times each, and prints
-them side by side with their ratios: ``fast`` (everything on), ``csv here`` (the results rows
+``--compare`` runs the chain in five cases, interleaved, ``--repeat`` times each, and prints
+them side by side with their ratios: ``fast`` (everything on), ``py pass`` (the power train's
+Python pass instead of its compiled one, ``COMPILED_PASS`` of
+:mod:`cosim.components.iosystem` off), ``csv here`` (also the results rows
 formatted in this process, ``BACKGROUND`` of :mod:`cosim.master.observers` off), ``library``
 (also the FMU through its shared library, ``IN_PROCESS`` of :mod:`cosim.components.fmu` off)
 and ``standard`` (also ``FAST_ACCESS`` of :mod:`fmus.fmi_support.guard` and of
@@ -231,10 +233,12 @@ class _ModelClock:
             setattr(cls, attr, original)
 
 
-def _set_fast(on: bool, in_process: bool | None = None, background: bool | None = None) -> None:
-    from cosim.components import fmu
+def _set_fast(on: bool, in_process: bool | None = None, background: bool | None = None,
+              compiled: bool | None = None) -> None:
+    from cosim.components import fmu, iosystem
     from cosim.master import observers
 
+    iosystem.COMPILED_PASS = on if compiled is None else compiled
     fmu.FAST_ACCESS = on
     fmu.IN_PROCESS = on if in_process is None else in_process
     observers.BACKGROUND = on if background is None else background
@@ -244,9 +248,10 @@ def _set_fast(on: bool, in_process: bool | None = None, background: bool | None 
 
 
 #: What each case of ``--compare`` switches on: (fast access, in-process FMU path, results
-#: rows formatted by the helper process).
-CASES = {"fast": (True, True, True), "csv here": (True, True, False),
-         "library": (True, False, False), "standard": (False, False, False)}
+#: rows formatted by the helper process, the power train's compiled pass).
+CASES = {"fast": (True, True, True, True), "py pass": (True, True, True, False),
+         "csv here": (True, True, False, False), "library": (True, False, False, False),
+         "standard": (False, False, False, False)}
 
 
 def main() -> None:
@@ -313,7 +318,7 @@ def main() -> None:
         print(f"      the master alone (the chain's wiring, components that do nothing, the "
               f"results file): {r['master alone'] * 1e6:.1f} us/step")
     if args.compare:
-        for other in ("csv here", "library", "standard"):
+        for other in ("py pass", "csv here", "library", "standard"):
             print(f"  {other} / fast per step: {per[other] / per['fast']:.2f}; overhead "
                   f"{other} / fast: {(per[other] - m) / (per['fast'] - m):.2f}")
 

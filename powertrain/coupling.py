@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import block
+from .blocks import Kernel, block, consts
 
 
 def rigid_coupling_block(dt: float, name: str = "coupling") -> ct.NonlinearIOSystem:
@@ -33,4 +33,5 @@ def rigid_coupling_block(dt: float, name: str = "coupling") -> ct.NonlinearIOSys
                              "turbine_torque_limit"),
                  out, dt=dt, feedthrough={"engine_speed": ("turbine_speed",),
                                           "turbine_torque": ins, "torque_ratio": (),
-                                          "shaft_power": ins, "turbine_torque_limit": ins})
+                                          "shaft_power": ins, "turbine_torque_limit": ins},
+                 kernel=Kernel("coupling_out", None, consts()))

@@ -167,6 +167,16 @@ def gearbox_out(x, u, c):
     return (w_in, t_in * u[2] * loss, u[4] * abs(u[2]) * limit_loss)
 
 
+# -- rigid coupling (powertrain.coupling) -------------------------------------------------
+
+@njit(cache=True)
+def coupling_out(x, u, c):
+    t_eng, t_max, w, engaged = u[0], u[1], pmax(u[2], 0.0), u[3] > 0.5
+    if not engaged:
+        return (w, 0.0, 1.0, 0.0, 0.0)
+    return (w, t_eng, 1.0, t_eng * w, t_max)
+
+
 # -- engine (powertrain.engine) -----------------------------------------------------------
 # consts: idle_speed, idle_band, rated_speed, high_idle_speed, indicated_efficiency,
 # lower_heating_value, idle_governor (0/1), then the full-load and friction tables

@@ -18,9 +18,15 @@ themselves. The generated source is kept in ``schedule.source`` for inspection.
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import os
+import stat
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -290,8 +296,10 @@ class InterconnectSchedule:
         pass serves) or the stateful blocks' states do not follow one another in order.
 
         The same block functions on the same values, so the same results bit for bit
-        (``tests/powertrain/test_pt_compiled.py``). Compiled once per process (the twins
-        from numba's cache, the pass itself about a second).
+        (``tests/powertrain/test_pt_compiled.py``). The pass is written as a module into a
+        private cache folder (:func:`_cache_folder`), named by the hash of its text and of
+        the twins' source, and compiled with numba's disk cache: about 4 s the first time,
+        then loaded (without a usable folder it is compiled in memory at each load, ~1 s).
         """
         if self._numba is not None:
             return self._numba or None
@@ -302,16 +310,13 @@ class InterconnectSchedule:
                 or covered != list(range(self.sys.nstates)) or self.sys.nstates == 0):
             self._numba = ()
             return None
-        from numba import njit
-
         from . import kernels
 
         found = [(getattr(kernels, b.kernel.out),
                   getattr(kernels, b.kernel.upd) if b.kernel.upd else None,
                   b.kernel.constants(b._current_params)) for b in blocks]
         source, env = self._source(kernels=found)
-        exec(compile(source, f"<compiled schedule {self.sys.name}>", "exec"), env)
-        self._numba = tuple(njit(env[name]) for name in ("evaluate", "outputs", "update"))
+        self._numba = _compiled_pass(self.sys.name, source, env)
         return self._numba
 
     def _source(self, kernels: list[tuple[Any, Any, np.ndarray]] | None
@@ -413,3 +418,62 @@ class InterconnectSchedule:
         lines.extend(updates)
         lines.append("    return xn")
         return "\n".join(lines) + "\n", env
+
+
+def _cache_folder() -> Path | None:
+    """Where compiled passes are kept: ``$TRACKED_COSIM_CACHE/powertrain`` or the user cache's
+    ``tracked-cosim/powertrain``; None unless it is a private folder of this user (the code
+    there is imported: owned by this user, no symbolic link, mode 0700)."""
+    root = os.environ.get("TRACKED_COSIM_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "tracked-cosim")
+    folder = Path(root) / "powertrain"
+    try:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+        info = folder.lstat()
+        if stat.S_ISLNK(info.st_mode) or not stat.S_ISDIR(info.st_mode) or (
+                info.st_uid != os.getuid()):
+            return None
+        if info.st_mode & 0o077:
+            folder.chmod(0o700)
+    except OSError:
+        return None
+    return folder
+
+
+def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """``evaluate``, ``outputs``, ``update`` of ``source`` (reading ``env``: the twins by name,
+    the constants as arrays) compiled with numba, from a cached module when possible."""
+    from numba import njit
+
+    from . import kernels
+
+    header = ["# A compiled power-train pass, written by powertrain.schedule.compile_numba",
+              f"# for {name!r}; named by its hash, safe to delete.",
+              "import numpy as np", "from numba import njit", "from powertrain import kernels", ""]
+    for key, value in env.items():
+        if isinstance(value, np.ndarray):
+            data = np.ascontiguousarray(value, dtype="<f8").tobytes().hex()  # exact, inf too
+            header.append(f"{key} = np.frombuffer(bytes.fromhex({data!r}), dtype='<f8')")
+        else:
+            header.append(f"{key} = kernels.{value.py_func.__name__}")
+    text = "\n".join(header) + "\n\n" + source.replace("def ", "@njit(cache=True)\ndef ")
+    folder = _cache_folder()
+    if folder is not None:
+        twins = Path(kernels.__file__).read_bytes()
+        digest = hashlib.sha256(text.encode() + b"\0" + twins).hexdigest()[:20]
+        path = folder / f"pass_{digest}.py"
+        try:
+            if not path.exists():
+                tmp = folder / f".pass_{digest}.{os.getpid()}.tmp"
+                tmp.write_text(text)
+                os.replace(tmp, path)
+            spec = importlib.util.spec_from_file_location(f"_powertrain_pass_{digest}", path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = module  # numba's cache finds the module by its name
+            spec.loader.exec_module(module)
+            return module.evaluate, module.outputs, module.update
+        except OSError:
+            pass
+    namespace = dict(env)
+    exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
+    return tuple(njit(namespace[n]) for n in ("evaluate", "outputs", "update"))

@@ -19,7 +19,7 @@ pays for one update per sample, not two.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,12 @@ class IOSystemStepper:
         Parameter values passed to the system's functions (python-control ``params``).
     max_internal_step : float, optional
         Longest RK4 sub-step for continuous-time systems [s]; default 1 ms.
+    compiled : bool
+        A discrete-time interconnection whose blocks all have compiled twins (the built-in
+        ones) is evaluated by the numba pass of
+        :meth:`~powertrain.schedule.InterconnectSchedule.compile_numba` (the same results bit
+        for bit, ~1 µs a pass instead of ~8); off by default (a host that steps long enough to
+        pay for loading it, ~0.2 s from the cache, turns it on).
 
     Attributes
     ----------
@@ -70,6 +76,7 @@ class IOSystemStepper:
         x0: Any = None,
         params: Mapping[str, Any] | None = None,
         max_internal_step: float | None = None,
+        compiled: bool = False,
     ) -> None:
         if not isinstance(sys, NonlinearIOSystem):
             raise ContractError(str(getattr(sys, "name", sys)),
@@ -109,12 +116,19 @@ class IOSystemStepper:
                                 f"{self._nx} states {self.state_names}")
         if not np.all(np.isfinite(x)):
             raise ContractError(self.name, "initial state is not finite")
-        self._x: list[float] = x.tolist()
+        self._x: Sequence[float] = tuple(x.tolist())
         self._schedule = _fast_schedule(sys)
         self._compiled = self._schedule.compile() if self._schedule is not None else None
+        #: Whether the numba pass evaluates the system (see ``compiled``).
+        self.compiled = False
         if self._schedule is not None:
             self._outputs_fn = self._schedule.outputs_fn
             self._update_fn = self._schedule.update_fn
+            numba_pass = (self._schedule.compile_numba()
+                          if compiled and self.sample_period > 0 else None)
+            if numba_pass is not None:
+                self._compiled, self._outputs_fn, self._update_fn = numba_pass
+                self.compiled = True
         # (t, u, outputs, what the update reads) of the last outputs at the current state
         self._cache: tuple[float, tuple[float, ...], list[float], tuple[Any, ...]] | None = None
 
@@ -130,7 +144,7 @@ class IOSystemStepper:
         if x.shape != (self._nx,) or not np.all(np.isfinite(x)):
             raise StepperError(math.nan, self.name,
                                f"state must be {self._nx} finite values, got {x.size}")
-        self._x = x.tolist()
+        self._x = tuple(x.tolist())
         self._cache = None
 
     # -- evaluation ---------------------------------------------------------------------------

@@ -27,6 +27,11 @@ from powertrain.stepper import IOSystemStepper
 from ..errors import StepError, WiringError
 from .base import Causality, Component, PortSpec
 
+#: A discrete-time power train of built-in blocks is stepped through its numba pass
+#: (:meth:`powertrain.schedule.InterconnectSchedule.compile_numba`: the same results bit for
+#: bit, issue 14); off: the Python pass (the chain benchmark compares both).
+COMPILED_PASS = True
+
 #: Input values at which feedthrough is probed (besides the start values).
 _PROBE_POINTS = (0.0, 1.0, -1.0, 10.0, 100.0)
 
@@ -53,6 +58,9 @@ class IOSystemComponent(Component):
         when not given.
     input_start : mapping of str to float, optional
         Input values before the first ``set_inputs`` (default 0), also the probe point.
+    compiled : bool, optional
+        Step through the compiled pass where the system has one (default
+        :data:`COMPILED_PASS`).
     """
 
     def __init__(
@@ -65,9 +73,11 @@ class IOSystemComponent(Component):
         units: Mapping[str, str] | None = None,
         feedthrough: Mapping[str, Sequence[str]] | None = None,
         input_start: Mapping[str, float] | None = None,
+        compiled: bool | None = None,
     ) -> None:
         self.stepper = IOSystemStepper(sys, x0=x0, params=params,
-                                       max_internal_step=max_internal_step)
+                                       max_internal_step=max_internal_step,
+                                       compiled=COMPILED_PASS if compiled is None else compiled)
         super().__init__(name or self.stepper.name)
         units = dict(units or {})
         ins, outs = self.stepper.input_names, self.stepper.output_names

@@ -1,0 +1,82 @@
+"""The compiled pass (numba, from the built-in blocks' twins in ``powertrain.kernels``) gives
+the Python pass's outputs and states bit for bit; a power train with a block of the user's
+own keeps the Python pass; parameters given to the stepper reach the compiled pass."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pt_vehicle import load
+
+from powertrain import registry
+from powertrain.schedule import InterconnectSchedule
+from powertrain.stepper import IOSystemStepper
+
+
+def _drive(k: int, rng: np.random.Generator) -> np.ndarray:
+    """Real operating states (gears, lock-up) most of the time, random jumps between."""
+    if k % 500 < 300:
+        return np.array([10.0, 15.0, 40.0, 40.0, 0.1])
+    return np.array([rng.uniform(-2, 20), rng.uniform(-3, 25), rng.uniform(-5, 80),
+                     rng.uniform(-5, 80), rng.uniform(-1, 1)])
+
+
+@pytest.mark.parametrize("name", registry.known_names())
+def test_compiled_pass_equals_the_python_pass_bit_for_bit(name: str) -> None:
+    sys = load(name)
+    sched = InterconnectSchedule(sys)
+    python = sched.compile()
+    compiled = sched.compile_numba()
+    if name == "m113":
+        assert compiled is not None  # every block of the default power train has its twin
+    if compiled is None:
+        pytest.skip(f"{name}: a block without a compiled twin")
+    evaluate, outputs, update = compiled
+    st = IOSystemStepper(sys)
+    rng = np.random.default_rng(7)
+    dt = float(sys.dt)
+    for k in range(3000):
+        u = tuple(_drive(k + 250, rng).tolist())
+        x = tuple(st.state.tolist())
+        y, x_next = python(k * dt, list(x), u)
+        y_c, x_c = evaluate(k * dt, x, u)
+        y_o, kept = outputs(k * dt, x, u)
+        assert list(y_c) == y and list(y_o) == y
+        assert list(x_c) == x_next and list(update(k * dt, x, kept)) == x_next
+        st.advance(k * dt, dt, _drive(k, rng))
+
+
+@pytest.mark.parametrize("params", [None, {"cruise_kp": 2345.0, "cruise_ki": 123.0}])
+def test_compiled_stepper_follows_the_python_stepper(params) -> None:
+    """The stepper on the compiled pass, asked for outputs twice before each step as a
+    master's refresh asks, against the Python pass asked once: the same states and outputs
+    bit for bit, with the default and with given parameters."""
+    sys = load("m113")
+    fast = IOSystemStepper(sys, params=params, compiled=True)
+    plain = IOSystemStepper(load("m113"), params=params, compiled=False)
+    assert fast.compiled and not plain.compiled
+    rng = np.random.default_rng(5)
+    for k in range(2000):
+        u = _drive(k, rng)
+        fast.outputs(k * 1e-3, u + 0.5)
+        y = fast.outputs(k * 1e-3, u)
+        np.testing.assert_array_equal(y, plain.outputs(k * 1e-3, u))
+        fast.advance(k * 1e-3, 1e-3, u)
+        plain.advance(k * 1e-3, 1e-3, u)
+        np.testing.assert_array_equal(fast.state, plain.state)
+    assert np.ptp(fast.state[0]) >= 0.0 and fast.state.tolist() != IOSystemStepper(
+        sys).state.tolist()
+
+
+def test_a_block_of_the_users_own_keeps_the_python_pass() -> None:
+    """A block without a compiled twin (as a user's own block is) keeps the whole
+    interconnection on the Python pass, with the same outputs."""
+    sys = load("m113")
+    own = sys.syslist[1]
+    own.kernel = None  # the pivot block, as if written by a user: no twin
+    assert InterconnectSchedule(sys).compile_numba() is None
+    stepper = IOSystemStepper(sys, compiled=True)
+    assert not stepper.compiled
+    u = np.array([4.0, 5.0, 20.0, 21.0, 0.2])
+    np.testing.assert_array_equal(stepper.outputs(0.0, u),
+                                  IOSystemStepper(load("m113")).outputs(0.0, u))
