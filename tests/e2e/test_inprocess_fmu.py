@@ -30,7 +30,10 @@ _NO_PLOTS = ["plots.enabled=false", "plots.replay=false", "plots.animation=false
 def _set_fast_access(on: bool) -> None:
     import sys
 
+    from cosim.components import iosystem
+
     fmu_module.FAST_ACCESS = on
+    iosystem.COMPILED_PASS = on  # the power train's compiled pass, or its Python pass
     for name, module in list(sys.modules.items()):  # the FMU's own copy of the guard too
         if name.endswith("fmi_support.guard"):
             module.FAST_ACCESS = on  # type: ignore[attr-defined]
@@ -61,8 +64,9 @@ def _run(scenario_file: str, out: Path, in_process: bool, stop: float,
 @pytest.mark.parametrize(("scenario_file", "stop"), [("ditch_superelement.toml", 0.3),
                                                       ("ditch_detailed.toml", 0.02)])
 def test_in_process_results_file_equals_the_standard_path(tmp_path, scenario_file, stop):
-    """In process with every fast path (the slave's vector step among them) against the
-    shared library with none: the same results file, byte for byte."""
+    """In process with every fast path (the slave's vector step and the power train's
+    compiled pass among them) against the shared library with none: the same results file,
+    byte for byte."""
     fast = _run(scenario_file, tmp_path / "in_process", True, stop)
     standard = _run(scenario_file, tmp_path / "standard", False, stop, fast=False)
     assert fast.in_process and not standard.in_process
