@@ -463,7 +463,7 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
         digest = hashlib.sha256(text.encode() + b"\0" + twins).hexdigest()[:20]
         path = folder / f"pass_{digest}.py"
         try:
-            if not path.exists():
+            if not path.exists() or path.read_text() != text:  # new, or not what it says
                 tmp = folder / f".pass_{digest}.{os.getpid()}.tmp"
                 tmp.write_text(text)
                 os.replace(tmp, path)
