@@ -80,3 +80,30 @@ def test_a_block_of_the_users_own_keeps_the_python_pass() -> None:
     u = np.array([4.0, 5.0, 20.0, 21.0, 0.2])
     np.testing.assert_array_equal(stepper.outputs(0.0, u),
                                   IOSystemStepper(load("m113")).outputs(0.0, u))
+
+
+def test_the_pass_is_cached_by_its_text_and_compiled_without_a_folder(tmp_path, monkeypatch):
+    """The generated module goes to the private cache folder under its hash; a file there
+    that is not what its name stands for is written again; a folder that is a symbolic link
+    is not used, and without a folder the pass is compiled in memory, with the same results."""
+    from powertrain import schedule
+
+    monkeypatch.setenv("TRACKED_COSIM_CACHE", str(tmp_path))
+    u, x = (4.0, 5.0, 20.0, 21.0, 0.2), tuple(IOSystemStepper(load("m113")).state.tolist())
+    expected = InterconnectSchedule(load("m113")).compile()(0.0, list(x), u)
+    first = InterconnectSchedule(load("m113")).compile_numba()
+    files = list((tmp_path / "powertrain").glob("pass_*.py"))
+    assert len(files) == 1 and (tmp_path / "powertrain").stat().st_mode & 0o077 == 0
+    files[0].write_text(files[0].read_text().replace("def outputs", "def outputs_changed"))
+    again = InterconnectSchedule(load("m113")).compile_numba()
+    assert "def outputs(" in files[0].read_text()
+    (tmp_path / "elsewhere").mkdir()
+    monkeypatch.setenv("TRACKED_COSIM_CACHE", str(tmp_path / "link"))
+    (tmp_path / "link").mkdir()
+    (tmp_path / "link" / "powertrain").symlink_to(tmp_path / "elsewhere")
+    assert schedule._cache_folder() is None
+    in_memory = InterconnectSchedule(load("m113")).compile_numba()
+    for evaluate, _, _ in (first, again, in_memory):
+        y, x_next = evaluate(0.0, x, u)
+        assert list(y) == expected[0] and list(x_next) == expected[1]
+    assert not list((tmp_path / "elsewhere").iterdir())
