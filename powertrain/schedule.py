@@ -18,9 +18,15 @@ themselves. The generated source is kept in ``schedule.source`` for inspection.
 
 from __future__ import annotations
 
+import hashlib
+import importlib.util
+import os
+import stat
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from operator import itemgetter
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -108,6 +114,7 @@ class InterconnectSchedule:
         #: at several inputs and steps from the last only (a master's refresh).
         self.outputs_fn: Callable[..., tuple[list[float], tuple[Any, ...]]] | None = None
         self.update_fn: Callable[..., list[float]] | None = None
+        self._numba: tuple[Callable[..., Any], ...] | None = None  # () when not possible
 
     # -- construction -------------------------------------------------------------------------
     def _build_schedule(self, full: np.ndarray) -> tuple[_Call, ...]:
@@ -274,7 +281,51 @@ class InterconnectSchedule:
         """
         if self._compiled is not None:
             return self._compiled
+        self.source, env = self._source(kernels=None)
+        exec(compile(self.source, f"<schedule {self.sys.name}>", "exec"), env)
+        self._compiled = env["evaluate"]
+        self.outputs_fn, self.update_fn = env["outputs"], env["update"]
+        return self._compiled
+
+    def compile_numba(self) -> tuple[Callable[..., Any], Callable[..., Any],
+                                     Callable[..., Any]] | None:
+        """The pass of :meth:`compile` compiled with numba from the blocks' compiled twins
+        (``block.kernel``, :mod:`powertrain.kernels`): ``(evaluate, outputs, update)`` with
+        the signatures of :meth:`compile`'s, over tuples of floats (``x`` a tuple; ``y``,
+        ``x_next`` tuples). None when a block has no twin (a user's own block: the Python
+        pass serves) or the stateful blocks' states do not follow one another in order.
+
+        The same block functions on the same values, so the same results bit for bit
+        (``tests/powertrain/test_pt_compiled.py``). The pass is written as a module into a
+        private cache folder (:func:`_cache_folder`), named by the hash of its text and of
+        the twins' source, and compiled with numba's disk cache: about 4 s the first time,
+        then loaded (without a usable folder it is compiled in memory at each load, ~1 s).
+        """
+        if self._numba is not None:
+            return self._numba or None
         blocks = self._blocks
+        slices = [self._x_slices[bi] for bi in self._stateful]
+        covered = [k for a, b in slices for k in range(a, b)]
+        if (any(getattr(b, "kernel", None) is None for b in blocks)
+                or covered != list(range(self.sys.nstates)) or self.sys.nstates == 0):
+            self._numba = ()
+            return None
+        from . import kernels
+
+        found = [(getattr(kernels, b.kernel.out),
+                  getattr(kernels, b.kernel.upd) if b.kernel.upd else None,
+                  b.kernel.constants(b._current_params)) for b in blocks]
+        source, env = self._source(kernels=found)
+        self._numba = _compiled_pass(self.sys.name, source, env)
+        return self._numba
+
+    def _source(self, kernels: list[tuple[Any, Any, np.ndarray]] | None
+                ) -> tuple[str, dict[str, Any]]:
+        """The straight-line source of :meth:`compile` (``kernels`` None: the blocks' Python
+        functions) or of :meth:`compile_numba` (``kernels``: per block its compiled ``out``,
+        ``upd`` and constants), and the names it reads."""
+        blocks = self._blocks
+        compiled = kernels is not None
         n_out = self._n_out
         n_u = self.sys.ninputs
         env: dict[str, Any] = {}
@@ -311,12 +362,16 @@ class InterconnectSchedule:
         for ci, call in enumerate(self._calls):
             bi = call.block
             a, b = self._x_slices[bi]
-            env[f"f{ci}"], env[f"p{ci}"] = blocks[bi].outfcn, blocks[bi]._current_params
+            if compiled:
+                env[f"f{ci}"], _, env[f"p{ci}"] = kernels[bi]
+            else:
+                env[f"f{ci}"], env[f"p{ci}"] = blocks[bi].outfcn, blocks[bi]._current_params
             # the outputs unpacked into their signals (those this call does not give: _)
             taken = dict(zip(call.out_local, call.out_global, strict=True))
             targets = "".join(f"s{taken[k]}, " if k in taken else "_, "
                               for k in range(blocks[bi].noutputs))
-            lines.append(f"    {targets}= f{ci}(t, {state(a, b)}, {block_args(bi)}, p{ci})")
+            time = "" if compiled else "t, "  # the compiled twins take no time
+            lines.append(f"    {targets}= f{ci}({time}{state(a, b)}, {block_args(bi)}, p{ci})")
             done.update(taken.values())
         # system outputs read [block outputs, block inputs]
         in_rows = [r for bi in range(len(blocks)) for r in self._in_plans[bi][1]]
@@ -325,16 +380,28 @@ class InterconnectSchedule:
             return sig(j) if j < n_out else f"({expr(in_rows[j - n_out], sig)})"
 
         ys = [expr(r, out_sig) for r in self._y_plan[1]]
-        lines.append("    y = [" + ", ".join(ys) + "]")
+        if compiled:  # a tuple
+            lines.append("    y = (" + "".join(f"{e}, " for e in ys) + ")")
+        else:
+            lines.append("    y = [" + ", ".join(ys) + "]")
         passes = lines[first_call:]  # the block calls and y: shared by evaluate and outputs
-        lines.append("    xn = list(x)")
-        kept, updates = [], []
+        kept, updates, parts = [], [], []
+        if not compiled:
+            lines.append("    xn = list(x)")
         for bi in self._stateful:
             a, b = self._x_slices[bi]
+            kept.append(block_args(bi))
+            if compiled:  # the next state: the stateful blocks' tuples in state order
+                env[f"g{bi}"], env[f"q{bi}"] = kernels[bi][1], kernels[bi][2]
+                parts.append((f"g{bi}(x[{a}:{b}], {block_args(bi)}, q{bi})",
+                              f"g{bi}(x[{a}:{b}], k{bi}, q{bi})"))
+                continue
             env[f"g{bi}"], env[f"q{bi}"] = blocks[bi].updfcn, blocks[bi]._current_params
             lines.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], {block_args(bi)}, q{bi})")
-            kept.append(block_args(bi))
             updates.append(f"    xn[{a}:{b}] = g{bi}(t, x[{a}:{b}], k{bi}, q{bi})")
+        if compiled:
+            lines.append("    xn = " + (" + ".join(w for w, _ in parts) or "()"))
+            updates = ["    xn = " + (" + ".join(k for _, k in parts) or "()")]
         lines.append("    return y, xn")
         # the same pass in two parts: outputs (with the update's block inputs), then update
         lines.append("")
@@ -346,11 +413,67 @@ class InterconnectSchedule:
         lines.append("def update(t, x, kept):")
         if kept:
             lines.append("    " + "".join(f"k{bi}, " for bi in self._stateful) + "= kept")
-        lines.append("    xn = list(x)")
+        if not compiled:
+            lines.append("    xn = list(x)")
         lines.extend(updates)
         lines.append("    return xn")
-        self.source = "\n".join(lines) + "\n"
-        exec(compile(self.source, f"<schedule {self.sys.name}>", "exec"), env)
-        self._compiled = env["evaluate"]
-        self.outputs_fn, self.update_fn = env["outputs"], env["update"]
-        return self._compiled
+        return "\n".join(lines) + "\n", env
+
+
+def _cache_folder() -> Path | None:
+    """Where compiled passes are kept: ``$TRACKED_COSIM_CACHE/powertrain`` or the user cache's
+    ``tracked-cosim/powertrain``; None unless it is a private folder of this user (the code
+    there is imported: owned by this user, no symbolic link, mode 0700)."""
+    root = os.environ.get("TRACKED_COSIM_CACHE") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "tracked-cosim")
+    folder = Path(root) / "powertrain"
+    try:
+        folder.mkdir(parents=True, exist_ok=True, mode=0o700)
+        info = folder.lstat()
+        if stat.S_ISLNK(info.st_mode) or not stat.S_ISDIR(info.st_mode) or (
+                info.st_uid != os.getuid()):
+            return None
+        if info.st_mode & 0o077:
+            folder.chmod(0o700)
+    except OSError:
+        return None
+    return folder
+
+
+def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, Any, Any]:
+    """``evaluate``, ``outputs``, ``update`` of ``source`` (reading ``env``: the twins by name,
+    the constants as arrays) compiled with numba, from a cached module when possible."""
+    from numba import njit
+
+    from . import kernels
+
+    header = ["# A compiled power-train pass, written by powertrain.schedule.compile_numba",
+              f"# for {name!r}; named by its hash, safe to delete.",
+              "import numpy as np", "from numba import njit", "from powertrain import kernels", ""]
+    for key, value in env.items():
+        if isinstance(value, np.ndarray):
+            data = np.ascontiguousarray(value, dtype="<f8").tobytes().hex()  # exact, inf too
+            header.append(f"{key} = np.frombuffer(bytes.fromhex({data!r}), dtype='<f8')")
+        else:
+            header.append(f"{key} = kernels.{value.py_func.__name__}")
+    text = "\n".join(header) + "\n\n" + source.replace("def ", "@njit(cache=True)\ndef ")
+    folder = _cache_folder()
+    if folder is not None:
+        twins = Path(kernels.__file__).read_bytes()
+        digest = hashlib.sha256(text.encode() + b"\0" + twins).hexdigest()[:20]
+        path = folder / f"pass_{digest}.py"
+        try:
+            if not path.exists() or path.read_text() != text:  # new, or not what it says
+                tmp = folder / f".pass_{digest}.{os.getpid()}.tmp"
+                tmp.write_text(text)
+                os.replace(tmp, path)
+            spec = importlib.util.spec_from_file_location(f"_powertrain_pass_{digest}", path)
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[spec.name] = module  # numba's cache finds the module by its name
+            spec.loader.exec_module(module)
+            return module.evaluate, module.outputs, module.update
+        except OSError:
+            pass
+    namespace = dict(env)
+    exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
+    return tuple(njit(namespace[n]) for n in ("evaluate", "outputs", "update"))
