@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import logging
 import os
 import stat
 import sys
@@ -33,6 +34,8 @@ import numpy as np
 from control.nlsys import InterconnectedSystem
 
 from .errors import ContractError
+
+_log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -464,6 +467,8 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
         path = folder / f"pass_{digest}.py"
         try:
             if not path.exists() or path.read_text() != text:  # new, or not what it says
+                _log.warning("%s: compiling the power train's pass for this machine (once, "
+                             "a few seconds)", name)
                 tmp = folder / f".pass_{digest}.{os.getpid()}.tmp"
                 tmp.write_text(text)
                 os.replace(tmp, path)
@@ -474,6 +479,8 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
             return module.evaluate, module.outputs, module.update
         except OSError:
             pass
+    _log.warning("%s: compiling the power train's pass (no private cache folder: at every "
+                 "run, about a second)", name)
     namespace = dict(env)
     exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
     return tuple(njit(namespace[n]) for n in ("evaluate", "outputs", "update"))
