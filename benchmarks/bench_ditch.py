@@ -6,9 +6,7 @@ over the paper's ditch, vehicle FMU + ``m113`` power train + driver + master, Ga
 for ``--seconds`` of simulated time. Process CPU time, start-up excluded, split into:
 
 * the compiled sub-step loop (``system.advance``, all internal steps of a macro step), on
-  level ground (t < ``LEVEL_END``) and over the ditch (the tracks between the walls); in a
-  tree with ``dynamics/step.py`` the whole step is one compiled call (sub-steps, the ground
-  memory's room check and the outputs), timed as this row;
+  level ground (t < ``LEVEL_END``) and over the ditch (the tracks between the walls);
 * the vehicle's Python per macro step: inputs, outputs (``_compute_outputs``, or the
   compiled ``step_outputs`` where the tree has it; rut outputs included), the pose
   recorder, the FMU's get/set and ``do_step`` wrappers;
@@ -126,7 +124,7 @@ def run_chain(seconds: float) -> dict:
         master = run_module.system_master(scenario, comps)
         csv = CsvWriter(out / "results.csv", every=scenario.outputs.decimation,
                         strings=master.wiring.string_labels)
-        cpu, advance_steps, fused = _Cpu(), [], [False]
+        cpu, advance_steps = _Cpu(), []
 
         def wrap_model() -> None:  # the FMU loads its copy of the package at instantiation
             for slave in _modules("tracked_vehicle.fmu.slave"):
@@ -135,11 +133,8 @@ def run_chain(seconds: float) -> dict:
                     cpu.wrap(slave.TrackedVehicle, "_step_values", "vehicle model + recorder")
                 cpu.wrap(slave.TrackedVehicle, "_record", "pose recorder")
             for model in _modules("tracked_vehicle.detailed.model"):
-                # the whole step in one call (step_packed: sub-steps, room check and outputs),
-                # the packed call, or the call with every array (older trees)
-                call = next(c for c in ("step_packed", "advance_packed", "advance")
-                            if hasattr(model, c))
-                fused[0] = call == "step_packed"
+                # the packed call (this tree) or the call with every array (older trees)
+                call = "advance_packed" if hasattr(model, "advance_packed") else "advance"
                 cpu.wrap(model, call, "compiled sub-steps (advance)", advance_steps)
                 cpu.wrap(model.DetailedVehicle, "_compute_outputs", "outputs (incl. rut)")
                 if hasattr(model, "step_outputs"):  # the step's outputs in one compiled call
@@ -167,7 +162,6 @@ def run_chain(seconds: float) -> dict:
     per = {k: v / n for k, v in cpu.total.items()}
     comp = {k: v / n for k, v in result.component_time.items()}
     return {"steps": n, "macro_step": scenario.master.macro_step, "chain": chain / n,
-            "fused": fused[0],
             "parts": per, "components": comp,
             "advance_level": float(adv[level].mean()) if level.any() else float("nan"),
             "advance_ditch": float(adv[ditch].mean()) if ditch.any() else float("nan")}
@@ -182,10 +176,8 @@ def print_chain(runs: list[dict]) -> None:
     model = p["vehicle model + recorder"]
     adv = p["compiled sub-steps (advance)"]
     outputs, rec, csv = p["outputs (incl. rut)"], p["pose recorder"], p["results file"]
-    first = ("compiled step (sub-steps + outputs + room check), all" if r.get("fused")
-             else "compiled sub-steps (advance), all")
     rows = [
-        (first, adv),
+        ("compiled sub-steps (advance), all", adv),
         ("  of which level ground (per step there)", r["advance_level"]),
         ("  of which over the ditch (per step there)", r["advance_ditch"]),
         ("vehicle outputs in Python (incl. rut outputs)", outputs),
