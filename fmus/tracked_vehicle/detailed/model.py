@@ -44,7 +44,6 @@ from .dynamics import system
 from .dynamics.ground import make_ground
 from .dynamics.kinematics import element_coordinates
 from .dynamics.stability import StepLimit, step_limit
-from .dynamics.step import NEED_ROOM, NON_FINITE, OVERFLOW, step_packed
 from .dynamics.system import (
     ForceModel,
     PackedSystem,
@@ -90,10 +89,6 @@ USER_ELEMENT_INTERVAL = 1.0e-3
 #: the pitch moment in ~0.6 s; c = 10-20 1/s over-damps the 0.8 Hz pitch mode into a creep of
 #: seconds, and zeroing velocities at kinetic-energy peaks (kinetic damping) was slower too.
 RELAX_RATE = 3.0
-
-
-_OVERFLOW_TEXT = ("the ground memory ran out of free tiles within one step (more new ground "
-                  "than the pool margin); use a shorter communication step")
 
 
 class DetailedVehicle:
@@ -272,32 +267,20 @@ class DetailedVehicle:
         margin of tiles did not hold at finer cells."""
         if self.memory is None:
             return
-        grow = self._room_grow(span)
-        # GroundMemory.ensure_room_near in one compiled call on the packed system (its field
-        # is the memory's: the packed system is rebuilt whenever the ground is replaced)
-        self._keep_free(int(missing_tiles_packed(self._packed_system(), self._step_out,
-                                                 grow)))
-
-    def _room_grow(self, span: float) -> float:
-        """How far from a track's links the next ``span`` [s] can write [m] (see
-        :meth:`_memory_ready`)."""
         b, ch = self.bodies, self.index.chassis
         v, w = b.v[ch], b.w[ch]
         if self._link_reach is None:  # the links' furthest distance from the hull centre
             self._link_reach = float(np.max(np.linalg.norm(
                 b.r[self.index.links[0].start:self.index.links[1].stop] - b.r[ch], axis=1)))
         track = self.data.track
-        return (0.5 * math.hypot(track.pitch, track.width) + abs(track.ground_face_height)
+        grow = (0.5 * math.hypot(track.pitch, track.width) + abs(track.ground_face_height)
                 + self.memory.cell + span * (math.hypot(v[0], v[1]) + self._link_reach
                                              * math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)))
-
-    def _keep_free(self, need: int) -> bool:
-        """:meth:`GroundMemory.keep_free` and, when the pool grew, the ground on its new
-        field; True if it grew."""
-        if self.memory.keep_free(need):
+        # GroundMemory.ensure_room_near in one compiled call on the packed system (its field
+        # is the memory's: the packed system is rebuilt whenever the ground is replaced)
+        if self.memory.keep_free(int(missing_tiles_packed(self._packed_system(),
+                                                          self._step_out, grow))):
             self.ground = self.ground._replace(field=self.memory.field)
-            return True
-        return False
 
     def _run(self, n: int, h: float, relax: float) -> None:
         self._memory_ready(n * h)
@@ -305,7 +288,9 @@ class DetailedVehicle:
         if st != system.OK:
             raise StepError(self.time + (k + 1) * h, system.STATUS_TEXT[st])
         if self.memory is not None and self.memory.overflowed():
-            raise StepError(self.time + n * h, _OVERFLOW_TEXT)
+            raise StepError(self.time + n * h, "the ground memory ran out of free tiles "
+                            "within one step (more new ground than the pool margin); use a "
+                            "shorter communication step")
 
     def _packed_system(self) -> PackedSystem:
         """The arrays of the compiled step in one structure (:func:`.dynamics.system.
@@ -384,34 +369,11 @@ class DetailedVehicle:
         vz0 = float(b.v[c, 2])
         self._r0[:] = b.r[c]  # the step means' start (_compute_outputs)
         yaw0 = chassis_yaw(b.q, c)
+        self._advance(dt, values)
+        self.time += dt
+        # _compute_outputs(vz0, dt, start) in one compiled call, bit for bit
         vals = np.zeros(len(self.output_names))
-        if self.user_elements:
-            self._advance(dt, values)
-            self.time += dt
-            # _compute_outputs(vz0, dt, start) in one compiled call, bit for bit
-            finite = step_outputs(self._packed_system(), self._step_out, vz0, dt, yaw0, vals)
-        else:  # _advance, _run and the outputs in one compiled call (.dynamics.step)
-            self._inputs[:] = values
-            n = max(1, math.ceil(dt / self.internal_step - 1e-9))
-            h = dt / n
-            memory = self.memory
-            grow = 0.0 if memory is None else self._room_grow(n * h)
-            margin = 0 if memory is None else memory.settings.margin
-            while True:
-                code, k, need = step_packed(self._packed_system(), self._step_out, n, h,
-                                            self.soil_every, grow, margin, vz0, dt, yaw0,
-                                            self.work_total, vals)
-                if code != NEED_ROOM:
-                    break
-                if not self._keep_free(int(need)):  # keep_free's own test said no room
-                    raise RuntimeError("ground memory: the pool did not grow for a step")
-            if code == OVERFLOW:
-                raise StepError(self.time + n * h, _OVERFLOW_TEXT)
-            if code > 0:
-                raise StepError(self.time + (k + 1) * h, system.STATUS_TEXT[code])
-            self.time += dt
-            finite = code != NON_FINITE
-        if not finite:
+        if not step_outputs(self._packed_system(), self._step_out, vz0, dt, yaw0, vals):
             bad = [k for k, x in zip(self.output_names, vals, strict=True) if not math.isfinite(x)]
             raise StepError(self.time, f"non-finite outputs {bad}")
         self._last = vals

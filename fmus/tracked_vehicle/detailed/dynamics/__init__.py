@@ -15,8 +15,7 @@ from pathlib import Path
 from ...soil._numba_cache import KERNEL_SOURCES
 from ...soil._numba_cache import install as _install_stamped_cache
 
-DYNAMICS_SOURCES = ("rigid.py", "borrow.py", "detailed/outputs.py",
-                    *(f"detailed/dynamics/{name}.py" for name in (
-                        "elements", "contacts", "ground", "kinematics", "system", "step")))
+DYNAMICS_SOURCES = ("rigid.py", "borrow.py", *(f"detailed/dynamics/{name}.py" for name in (
+    "elements", "contacts", "ground", "kinematics", "system")))
 
 _install_stamped_cache(Path(__file__).parent, (*KERNEL_SOURCES, *DYNAMICS_SOURCES))
