@@ -100,3 +100,17 @@ def test_outputs_at_creation_are_finite_and_at_rest():
     assert all(np.isfinite(list(out.values())))
     assert abs(out["speed"]) < 1e-2 and abs(out["sprocket_speed_left"]) < 1e-1
     assert out["vertical_acceleration"] == 0.0
+
+
+def test_output_kernels_recompile_when_the_code_they_call_changes():
+    """``step_outputs`` calls borrowed views and the rigid-body helpers from other files;
+    numba's own cache checks only ``outputs.py``, so its stamp must cover those files too."""
+    from fmus.tracked_vehicle import detailed
+    from fmus.tracked_vehicle.detailed.outputs import step_outputs
+    from fmus.tracked_vehicle.soil import _numba_cache
+
+    locator = step_outputs._cache._impl.locator
+    assert type(locator).__name__ == "PackageStampedLocator"
+    assert set(detailed.DETAILED_SOURCES) <= set(locator._stamped_sources)
+    assert {"rigid.py", "borrow.py"} <= set(locator._stamped_sources)
+    assert set(_numba_cache.KERNEL_SOURCES) <= set(locator._stamped_sources)

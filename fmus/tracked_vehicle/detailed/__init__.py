@@ -3,6 +3,19 @@
 Beneath the face :mod:`..vehicle`, beside :mod:`..superelement`; never imports either.
 """
 
-from .model import DetailedVehicle, create_detailed
+from pathlib import Path
+
+from ..soil._numba_cache import KERNEL_SOURCES
+from ..soil._numba_cache import install as _install_stamped_cache
+
+#: Files whose compiled code the kernels defined directly in this folder (``outputs.py``)
+#: call besides the soil's and the ground memory's: an edit of any of them recompiles those
+#: kernels (numba's own cache checks only the defining file; ``dynamics/`` has its own stamp).
+DETAILED_SOURCES = ("rigid.py", "borrow.py")
+
+_install_stamped_cache(Path(__file__).parent, (*KERNEL_SOURCES, *DETAILED_SOURCES),
+                       recursive=False)
+
+from .model import DetailedVehicle, create_detailed  # noqa: E402  (after the cache locator)
 
 __all__ = ["DetailedVehicle", "create_detailed"]
