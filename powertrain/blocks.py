@@ -173,3 +173,14 @@ class Table:
 def clip(v: float, lo: float, hi: float) -> float:
     """``v`` limited to ``[lo, hi]``."""
     return lo if v < lo else hi if v > hi else v
+
+
+def pmax(a: float, b: float) -> float:
+    """Python's ``max(a, b)`` written out (the first unless the second is larger), so that a
+    law compiled for the compiled pass keeps its semantics (NaN, signed zeros)."""
+    return b if b > a else a
+
+
+def pmin(a: float, b: float) -> float:
+    """Python's ``min(a, b)`` written out (the first unless the second is smaller)."""
+    return b if b < a else a

@@ -36,15 +36,8 @@ def brake_block(dt: float, *, max_total: float, hold_speed: float, ref_deadband:
     """
 
     def out(t, x, u, p):
-        v, v_ref, steer, residual = u
-        if abs(v_ref) < ref_deadband and abs(steer) < steer_deadband and abs(v) < hold_speed:
-            b = max_total
-        elif v > 0.0:
-            b = clip(-residual, 0.0, max_total)
-        elif v < 0.0:
-            b = clip(residual, 0.0, max_total)
-        else:
-            b = 0.0
+        b = service_brake(u[0], u[1], u[2], u[3], max_total, hold_speed, ref_deadband,
+                          steer_deadband)
         return (b, 0.5 * b, 0.5 * b)
 
     ins = ("speed", "speed_ref", "steer", "residual")
@@ -52,3 +45,19 @@ def brake_block(dt: float, *, max_total: float, hold_speed: float, ref_deadband:
                  feedthrough={k: ins for k in ("service_brake", "brake_left", "brake_right")},
                  kernel=Kernel("brake_out", None,
                                consts(max_total, hold_speed, ref_deadband, steer_deadband)))
+
+
+def service_brake(v: float, v_ref: float, steer: float, residual: float, max_total: float,
+                  hold_speed: float, ref_deadband: float, steer_deadband: float) -> float:
+    """The service-brake torque [N·m, total ≥ 0]: the law of :func:`brake_block`, also
+    compiled as is for the compiled pass (:mod:`powertrain.kernels`).
+
+    Speeds [m/s], steer [-], residual and capacity [N·m] as in :func:`brake_block`.
+    """
+    if abs(v_ref) < ref_deadband and abs(steer) < steer_deadband and abs(v) < hold_speed:
+        return max_total
+    if v > 0.0:
+        return clip(-residual, 0.0, max_total)
+    if v < 0.0:
+        return clip(residual, 0.0, max_total)
+    return 0.0

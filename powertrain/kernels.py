@@ -17,6 +17,14 @@ Bit for bit needs Python's semantics where the compiler's differ:
 * ``min``/``max`` of two values: Python's (the first unless the second is smaller / larger),
   written out as :func:`pmin` and :func:`pmax`;
 * tables: :class:`powertrain.blocks.Table`'s lookup, the bisection of ``bisect_right``.
+
+Where a block module writes its law once as a plain function (``brake.service_brake``,
+``limiter.limitation``, ``shift_schedule.shift_update``), the twin compiles that same source,
+and the blocks' scalar helpers (``clip``, ``pmin``, ``pmax``) are made callable from compiled
+code as they are: one copy of each equation for both passes. None of these functions is
+cached on disk by itself (numba's own cache checks only the defining file, and they compile
+code of several files): only the pass that strings them together is, named by a hash over
+:data:`PASS_SOURCES`, so an edit of any of those files compiles the pass again.
 """
 
 from __future__ import annotations
@@ -24,35 +32,36 @@ from __future__ import annotations
 import math
 
 from numba import njit
+from numba.extending import register_jitable
 
+from . import blocks, brake, limiter, shift_schedule
 from .blocks import C_TWO
 
 
-@njit(cache=True)
+@njit
 def square(v, c):
     """``v ** 2`` as Python computes it (the C library's pow)."""
     return math.pow(v, c[C_TWO])
 
 
-@njit(cache=True)
-def pmin(a, b):
-    """Python's ``min(a, b)``."""
-    return b if b < a else a
+PASS_SOURCES = ("kernels.py", "blocks.py", "brake.py", "limiter.py", "shift_schedule.py")
+"""The files of this package whose code a compiled pass holds (its cache key)."""
+
+# The blocks' scalar helpers and the laws a block module writes once for both passes, used
+# here as they are (numba compiles the same source): one copy of each equation.
+clip = register_jitable(blocks.clip)
+pmin = register_jitable(blocks.pmin)
+pmax = register_jitable(blocks.pmax)
+_service_brake = njit(brake.service_brake)
+_limitation = njit(limiter.limitation)
+for _helper in (shift_schedule.shift_ratio, shift_schedule.gear_for_speed,
+                shift_schedule.start_gear):
+    register_jitable(_helper)
+_shift_output = njit(shift_schedule.shift_output)
+_shift_update = njit(shift_schedule.shift_update)
 
 
-@njit(cache=True)
-def pmax(a, b):
-    """Python's ``max(a, b)``."""
-    return b if b > a else a
-
-
-@njit(cache=True)
-def clip(v, lo, hi):
-    """:func:`powertrain.blocks.clip`."""
-    return lo if v < lo else hi if v > hi else v
-
-
-@njit(cache=True)
+@njit
 def table(c, o, v):
     """:class:`powertrain.blocks.Table` at ``v``, packed at ``c[o:]`` by :func:`table_consts`."""
     n = int(c[o])
@@ -77,17 +86,17 @@ def table(c, o, v):
 # -- cruise (powertrain.cruise) -----------------------------------------------------------
 # consts: kp, ki, dt, tracking_time
 
-@njit(cache=True)
+@njit
 def cruise_p_out(x, u, c):
     return (c[1] * (u[1] - u[0]),)
 
 
-@njit(cache=True)
+@njit
 def cruise_pi_out(x, u, c):
     return (c[1] * (u[1] - u[0]) + x[0],)
 
 
-@njit(cache=True)
+@njit
 def cruise_pi_upd(x, u, c):
     return (x[0] + c[3] * (c[2] * (u[1] - u[0]) + u[2] / c[4]),)
 
@@ -95,7 +104,7 @@ def cruise_pi_upd(x, u, c):
 # -- pivot demand (powertrain.steering) ---------------------------------------------------
 # consts: pivot_torque, ref_deadband, steer_deadband
 
-@njit(cache=True)
+@njit
 def pivot_out(x, u, c):
     req, v_ref, steer = u[0], u[1], u[2]
     if abs(v_ref) < c[2] and abs(steer) > c[3]:
@@ -106,7 +115,7 @@ def pivot_out(x, u, c):
 # -- controlled differential (powertrain.steering) ----------------------------------------
 # consts: steer_brake_max, brake_max_side
 
-@njit(cache=True)
+@njit
 def differential_out(x, u, c):
     drive, bl, br, steer = u[0], u[1], u[2], u[3]
     s = pmax(-1.0, pmin(1.0, steer))
@@ -122,42 +131,24 @@ def differential_out(x, u, c):
 # -- brake (powertrain.brake) -------------------------------------------------------------
 # consts: max_total, hold_speed, ref_deadband, steer_deadband
 
-@njit(cache=True)
+@njit
 def brake_out(x, u, c):
-    v, v_ref, steer, residual = u[0], u[1], u[2], u[3]
-    max_total = c[1]
-    if abs(v_ref) < c[3] and abs(steer) < c[4] and abs(v) < c[2]:
-        b = max_total
-    elif v > 0.0:
-        b = clip(-residual, 0.0, max_total)
-    elif v < 0.0:
-        b = clip(residual, 0.0, max_total)
-    else:
-        b = 0.0
+    b = _service_brake(u[0], u[1], u[2], u[3], c[1], c[2], c[3], c[4])
     return (b, 0.5 * b, 0.5 * b)
 
 
 # -- limiter (powertrain.limiter) ---------------------------------------------------------
 # consts: efficiency
 
-@njit(cache=True)
+@njit
 def limiter_out(x, u, c):
-    req, r, tr, engaged, t_max, t_min = u[0], u[1], u[2], u[3], u[4], u[5]
-    gain = r * tr * c[1]
-    if engaged < 0.5 or gain == 0.0:
-        wanted = pmax(req, 0.0)
-        return (t_min, 1.0 if wanted > 0 else 0.0, -wanted)
-    want = req / gain
-    got = clip(want, t_min, t_max)
-    load = clip(got / t_max, 0.0, 1.0) if t_max > 0 else 0.0
-    short = (got - want) * gain if want > 0 else 0.0
-    return (got, load, short)
+    return _limitation(u[0], u[1], u[2], u[3], u[4], u[5], c[1])
 
 
 # -- gearbox (powertrain.gearbox) ---------------------------------------------------------
 # consts: efficiency
 
-@njit(cache=True)
+@njit
 def gearbox_out(x, u, c):
     eta = c[1]
     w_in = 0.5 * (u[0] + u[1]) * u[2]
@@ -169,7 +160,7 @@ def gearbox_out(x, u, c):
 
 # -- rigid coupling (powertrain.coupling) -------------------------------------------------
 
-@njit(cache=True)
+@njit
 def coupling_out(x, u, c):
     t_eng, t_max, w, engaged = u[0], u[1], pmax(u[2], 0.0), u[3] > 0.5
     if not engaged:
@@ -183,7 +174,7 @@ def coupling_out(x, u, c):
 ENGINE_TABLES = 8
 
 
-@njit(cache=True)
+@njit
 def engine_out(x, u, c):
     speed, request = u[0], u[1]
     high, rated = c[4], c[3]
@@ -206,7 +197,7 @@ def engine_out(x, u, c):
 CONVERTER_TABLES = 8
 
 
-@njit(cache=True)
+@njit
 def _converter_torques(c, w_pump, w_turbine):
     o_cap = CONVERTER_TABLES
     o_tr = o_cap + 3 * int(c[o_cap])
@@ -233,14 +224,14 @@ def _converter_torques(c, w_pump, w_turbine):
     return tp, tt, (1 - s) * tra + s
 
 
-@njit(cache=True)
+@njit
 def _converter_start(x, u, c):
     if x[1] < -0.5 and u[3] > 0.5:
         return pmax(x[0], u[2]), u[2] >= c[4]
     return x[0], x[1] > 0.5
 
 
-@njit(cache=True)
+@njit
 def converter_out(x, u, c):
     w_e, locked = _converter_start(x, u, c)
     t_eng, t_max, w_t, engaged = u[0], u[1], u[2], u[3] > 0.5
@@ -253,7 +244,7 @@ def converter_out(x, u, c):
     return (w_e, tt, tr, 0.0, tp * w_e, pmax(tt, 0.0))
 
 
-@njit(cache=True)
+@njit
 def converter_upd(x, u, c):
     inertia, dt = c[1], c[2]
     w_e, locked = _converter_start(x, u, c)
@@ -274,83 +265,13 @@ def converter_upd(x, u, c):
     return (w_t, 1.0) if engage else (w_next, 0.0)
 
 
-# -- shift schedule (powertrain.shift_schedule) -------------------------------------------
-# consts: n (forward gears), up0, up1, down0, down1, shift_samples, dwell_samples, first,
-# hold_speed, ref_deadband, steer_deadband, then the ratios of gears -1, 0, 1 ... n
-SHIFT_RATIOS = 12
+# -- shift schedule (powertrain.shift_schedule): its law, compiled as written there ---------
 
-
-@njit(cache=True)
-def _shift_ratio(c, g):
-    return c[SHIFT_RATIOS + 1 + g]
-
-
-@njit(cache=True)
-def _gear_for_speed(c, w_mean, load):
-    n = int(c[1])
-    for g in range(1, n + 1):
-        if abs(w_mean * _shift_ratio(c, g)) < c[2] + load * c[3]:
-            return g
-    return n
-
-
-@njit(cache=True)
-def _start_gear(u, c):
-    v, v_ref, steer = u[0], u[1], u[2]
-    ref_deadband, steer_deadband, hold_speed = c[10], c[11], c[9]
-    wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
-    if wants == 0 and abs(steer) > steer_deadband:
-        wants = 1
-    if wants == 0 or (abs(v) >= hold_speed and (v > 0) != (wants > 0)):
-        return 0
-    if wants < 0:
-        return -1
-    if abs(v) < hold_speed:
-        return 1
-    return _gear_for_speed(c, 0.5 * (u[3] + u[4]), pmin(pmax(u[5], 0.0), 1.0))
-
-
-@njit(cache=True)
+@njit
 def shift_out(x, u, c):
-    g = round(x[0])
-    return (float(g), _shift_ratio(c, g), 1.0 if (g != 0 and x[2] <= 0.0) else 0.0)
+    return _shift_output(x, u, c)
 
 
-@njit(cache=True)
+@njit
 def shift_upd(x, u, c):
-    n = int(c[1])
-    up0, up1, down0, down1 = c[2], c[3], c[4], c[5]
-    shift_samples, dwell_samples, first = c[6], c[7], c[8]
-    hold_speed, ref_deadband, steer_deadband = c[9], c[10], c[11]
-    if x[1] == first:
-        g0 = float(_start_gear(u, c))
-        return (g0, g0, 0.0, 0.0)
-    g, timer, dwell = round(x[0]), x[2], x[3] + 1.0
-    if timer > 0.0:
-        if timer <= 1.0:
-            return (x[1], x[1], 0.0, 0.0)
-        return (x[0], x[1], timer - 1.0, dwell)
-    v, v_ref, steer, load = u[0], u[1], u[2], pmin(pmax(u[5], 0.0), 1.0)
-    at_rest = abs(v) < hold_speed
-    wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
-    if wants == 0 and abs(steer) > steer_deadband:
-        wants = 1
-    direction = (1 if g > 0 else 0) - (1 if g < 0 else 0)
-    new = g
-    if wants == 0:
-        if at_rest:
-            new = 0
-    elif direction != wants:
-        if g == 0 and wants > 0 and not at_rest and v > 0:
-            new = _gear_for_speed(c, 0.5 * (u[3] + u[4]), load)
-        elif at_rest:
-            new = 1 if wants > 0 else -1
-    elif g > 0 and dwell >= dwell_samples:
-        w_in = abs(0.5 * (u[3] + u[4]) * _shift_ratio(c, g))
-        if g < n and w_in > up0 + load * up1:
-            new = g + 1
-        elif g > 1 and w_in < down0 + load * down1:
-            new = g - 1
-    if new != g:
-        return (x[0], float(new), shift_samples, dwell)
-    return (x[0], x[0], 0.0, dwell)
+    return _shift_update(x, u, c)

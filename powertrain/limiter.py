@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import Kernel, block, clip, consts
+from .blocks import Kernel, block, clip, consts, pmax
 
 
 def limiter_block(dt: float, efficiency: float, name: str = "limiter") -> ct.NonlinearIOSystem:
@@ -33,18 +33,25 @@ def limiter_block(dt: float, efficiency: float, name: str = "limiter") -> ct.Non
     """
 
     def out(t, x, u, p):
-        req, r, tr, engaged, t_max, t_min = u
-        gain = r * tr * efficiency  # sprocket torque per crankshaft torque, signed
-        if engaged < 0.5 or gain == 0.0:
-            wanted = max(req, 0.0)
-            return (t_min, 1.0 if wanted > 0 else 0.0, -wanted)
-        want = req / gain
-        got = clip(want, t_min, t_max)
-        load = clip(got / t_max, 0.0, 1.0) if t_max > 0 else 0.0
-        short = (got - want) * gain if want > 0 else 0.0
-        return (got, load, short)
+        return limitation(u[0], u[1], u[2], u[3], u[4], u[5], efficiency)
 
     ins = ("torque_request", "ratio", "torque_ratio", "engaged", "torque_max", "torque_min")
     return block(name, ins, ("engine_torque_request", "load", "saturation"), out, dt=dt,
                  feedthrough={k: ins for k in ("engine_torque_request", "load", "saturation")},
                  kernel=Kernel("limiter_out", None, consts(efficiency)))
+
+
+def limitation(req: float, r: float, tr: float, engaged: float, t_max: float, t_min: float,
+               efficiency: float) -> tuple[float, float, float]:
+    """Engine torque request [N·m], load [0…1] and saturation [N·m]: the law of
+    :func:`limiter_block` (its inputs in order, then the gearbox efficiency [-]), also
+    compiled as is for the compiled pass (:mod:`powertrain.kernels`)."""
+    gain = r * tr * efficiency  # sprocket torque per crankshaft torque, signed
+    if engaged < 0.5 or gain == 0.0:
+        wanted = pmax(req, 0.0)
+        return (t_min, 1.0 if wanted > 0 else 0.0, -wanted)
+    want = req / gain
+    got = clip(want, t_min, t_max)
+    load = clip(got / t_max, 0.0, 1.0) if t_max > 0 else 0.0
+    short = (got - want) * gain if want > 0 else 0.0
+    return (got, load, short)

@@ -462,7 +462,8 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
     text = "\n".join(header) + "\n\n" + source.replace("def ", "@njit(cache=True)\ndef ")
     folder = _cache_folder()
     if folder is not None:
-        twins = Path(kernels.__file__).read_bytes()
+        here = Path(kernels.__file__).parent
+        twins = b"\0".join((here / f).read_bytes() for f in kernels.PASS_SOURCES)
         digest = hashlib.sha256(text.encode() + b"\0" + twins).hexdigest()[:20]
         path = folder / f"pass_{digest}.py"
         try:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import Kernel, block, consts
+from .blocks import Kernel, block, consts, pmax, pmin
 from .gearbox import GearSet
 
 
@@ -50,69 +50,104 @@ def shift_schedule_block(gears: GearSet, dt: float, *, hold_speed: float, ref_de
     shift_samples = float(max(1, round(gears.shift_time / dt)))
     dwell_samples = float(round(gears.min_time_in_gear / dt))
     first = -9.0  # target-gear value of the initial state: the start's gear is still to pick
-
-    def gear_for_speed(w_mean: float, load: float) -> int:
-        for g in range(1, n + 1):
-            if abs(w_mean * ratio[g]) < up0 + load * up1:
-                return g
-        return n
-
-    def _start_gear(u) -> int:
-        v, v_ref, steer = u[0], u[1], u[2]
-        wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
-        if wants == 0 and abs(steer) > steer_deadband:
-            wants = 1
-        if wants == 0 or (abs(v) >= hold_speed and (v > 0) != (wants > 0)):
-            return 0  # no demand, or moving against it: direction changes only at rest
-        if wants < 0:
-            return -1
-        if abs(v) < hold_speed:
-            return 1
-        return gear_for_speed(0.5 * (u[3] + u[4]), min(max(u[5], 0.0), 1.0))
+    c = consts(n, up0, up1, down0, down1, shift_samples, dwell_samples, first, hold_speed,
+               ref_deadband, steer_deadband, [ratio[g] for g in range(-1, n + 1)])
+    c_py = tuple(c.tolist())  # Python floats for the Python pass, the array for the compiled
 
     def out(t, x, u, p):
-        g = round(x[0])
-        return (float(g), ratio[g], 1.0 if (g != 0 and x[2] <= 0.0) else 0.0)
+        return shift_output(x, u, c_py)
 
     def upd(t, x, u, p):
-        if x[1] == first:
-            g = _start_gear(u)
-            return (float(g), float(g), 0.0, 0.0)
-        g, timer, dwell = round(x[0]), x[2], x[3] + 1.0
-        if timer > 0.0:
-            if timer <= 1.0:  # shift completes: the target gear is engaged
-                return (x[1], x[1], 0.0, 0.0)
-            return (x[0], x[1], timer - 1.0, dwell)
-        v, v_ref, steer, load = u[0], u[1], u[2], min(max(u[5], 0.0), 1.0)
-        at_rest = abs(v) < hold_speed
-        wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
-        if wants == 0 and abs(steer) > steer_deadband:
-            wants = 1  # pivot turn: drive the outer track forward in first gear
-        direction = (g > 0) - (g < 0)
-        new = g
-        if wants == 0:
-            if at_rest:
-                new = 0
-        elif direction != wants:
-            if g == 0 and wants > 0 and not at_rest and v > 0:
-                new = gear_for_speed(0.5 * (u[3] + u[4]), load)
-            elif at_rest:
-                new = 1 if wants > 0 else -1
-        elif g > 0 and dwell >= dwell_samples:
-            w_in = abs(0.5 * (u[3] + u[4]) * ratio[g])
-            if g < n and w_in > up0 + load * up1:
-                new = g + 1
-            elif g > 1 and w_in < down0 + load * down1:
-                new = g - 1
-        if new != g:
-            return (x[0], float(new), shift_samples, dwell)
-        return (x[0], x[0], 0.0, dwell)
+        return shift_update(x, u, c_py)
 
     return block(name, ("speed", "speed_ref", "steer", "sprocket_speed_left",
                         "sprocket_speed_right", "load"),
                  ("gear", "ratio", "engaged"), out, updfcn=upd,
                  states=("gear", "target_gear", "shift_samples_left", "samples_in_gear"),
                  dt=dt, initial_state=(0.0, first, 0.0, dwell_samples), feedthrough={},
-                 kernel=Kernel("shift_out", "shift_upd", consts(
-                     n, up0, up1, down0, down1, shift_samples, dwell_samples, first, hold_speed,
-                     ref_deadband, steer_deadband, [ratio[g] for g in range(-1, n + 1)])))
+                 kernel=Kernel("shift_out", "shift_upd", c))
+
+
+# The law, written once: over the state x, the inputs u and the constants c (a tuple of floats
+# in the Python pass, the same numbers as an array in the compiled one, powertrain.kernels):
+# n (forward gears), up0, up1, down0, down1, shift_samples, dwell_samples, first, hold_speed,
+# ref_deadband, steer_deadband, then the overall ratios of gears -1, 0, 1 ... n.
+SHIFT_RATIOS = 12
+"""Index in the constants of the ratio of gear -1."""
+
+
+def shift_ratio(c, g: int) -> float:
+    """Overall ratio of gear ``g`` [-]."""
+    return c[SHIFT_RATIOS + 1 + g]
+
+
+def gear_for_speed(c, w_mean: float, load: float) -> int:
+    """The lowest forward gear whose gearbox input speed at ``w_mean`` [rad/s] of the
+    sprockets is below the up-shift speed at ``load`` [0…1]; the top gear if none."""
+    n = int(c[1])
+    for g in range(1, n + 1):
+        if abs(w_mean * shift_ratio(c, g)) < c[2] + load * c[3]:
+            return g
+    return n
+
+
+def start_gear(u, c) -> int:
+    """The gear the first sample engages (see the module notes)."""
+    v, v_ref, steer = u[0], u[1], u[2]
+    ref_deadband, steer_deadband, hold_speed = c[10], c[11], c[9]
+    wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
+    if wants == 0 and abs(steer) > steer_deadband:
+        wants = 1
+    if wants == 0 or (abs(v) >= hold_speed and (v > 0) != (wants > 0)):
+        return 0  # no demand, or moving against it: direction changes only at rest
+    if wants < 0:
+        return -1
+    if abs(v) < hold_speed:
+        return 1
+    return gear_for_speed(c, 0.5 * (u[3] + u[4]), pmin(pmax(u[5], 0.0), 1.0))
+
+
+def shift_output(x, u, c) -> tuple[float, float, float]:
+    """Outputs ``gear``, ``ratio`` [-] and ``engaged`` [0/1]."""
+    g = round(x[0])
+    return (float(g), shift_ratio(c, g), 1.0 if (g != 0 and x[2] <= 0.0) else 0.0)
+
+
+def shift_update(x, u, c) -> tuple[float, float, float, float]:
+    """The next state: gear, target gear, samples left in the shift, samples in gear."""
+    n = int(c[1])
+    up0, up1, down0, down1 = c[2], c[3], c[4], c[5]
+    shift_samples, dwell_samples, first = c[6], c[7], c[8]
+    hold_speed, ref_deadband, steer_deadband = c[9], c[10], c[11]
+    if x[1] == first:
+        g0 = float(start_gear(u, c))
+        return (g0, g0, 0.0, 0.0)
+    g, timer, dwell = round(x[0]), x[2], x[3] + 1.0
+    if timer > 0.0:
+        if timer <= 1.0:  # shift completes: the target gear is engaged
+            return (x[1], x[1], 0.0, 0.0)
+        return (x[0], x[1], timer - 1.0, dwell)
+    v, v_ref, steer, load = u[0], u[1], u[2], pmin(pmax(u[5], 0.0), 1.0)
+    at_rest = abs(v) < hold_speed
+    wants = 1 if v_ref > ref_deadband else -1 if v_ref < -ref_deadband else 0
+    if wants == 0 and abs(steer) > steer_deadband:
+        wants = 1  # pivot turn: drive the outer track forward in first gear
+    direction = (1 if g > 0 else 0) - (1 if g < 0 else 0)
+    new = g
+    if wants == 0:
+        if at_rest:
+            new = 0
+    elif direction != wants:
+        if g == 0 and wants > 0 and not at_rest and v > 0:
+            new = gear_for_speed(c, 0.5 * (u[3] + u[4]), load)
+        elif at_rest:
+            new = 1 if wants > 0 else -1
+    elif g > 0 and dwell >= dwell_samples:
+        w_in = abs(0.5 * (u[3] + u[4]) * shift_ratio(c, g))
+        if g < n and w_in > up0 + load * up1:
+            new = g + 1
+        elif g > 1 and w_in < down0 + load * down1:
+            new = g - 1
+    if new != g:
+        return (x[0], float(new), shift_samples, dwell)
+    return (x[0], x[0], 0.0, dwell)
