@@ -28,6 +28,7 @@ FMU keeps pythonfmu's binary alone and a warning says what is lost.
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 import shutil
 import subprocess
@@ -46,6 +47,7 @@ SHIM_SOURCE = HERE / "native" / "shim.c"
 SHIM3_SOURCE = HERE / "native" / "shim3.c"
 FMI_VERSIONS = (2, 3)
 _SKIP_DIRS = {"__pycache__", ".pytest_cache"}
+_log = logging.getLogger(__name__)
 _SKIP_SUFFIXES = {".pyc", ".pyo", ".so", ".fmu", ".o"}
 
 
@@ -318,6 +320,11 @@ def _compile_kernels(stage: Path, pkg_root: Path, root: str, warmup: str) -> lis
         compiled.seed(pkg_root)
         if compiled.seeded_whole(pkg_root):
             return compiled.cache_files(pkg_root)
+        # the one long wait a first run has (the tracked vehicle: ~2.5 min on 2 cores):
+        # say so, not a silent terminal (a host without logging set up shows warnings)
+        _log.warning("%s: compiling the model's kernels to ship them in its FMU (first build "
+                     "of these sources only; minutes: about 2.5 for the tracked vehicle on 2 "
+                     "cores)", root.rsplit("_", 2)[0])
         failure = compiled.compile_staged(stage, root, warmup)
         if failure is not None:
             warnings.warn(f"kernels not compiled at build ({failure}): the FMU compiles them "

@@ -78,3 +78,18 @@ def test_nothing_kept_is_never_whole(tmp_path, build_cache):
     pkg_root = _stage(tmp_path / "a", with_cache=False)
     assert compiled.keep(pkg_root) == 0
     assert not compiled.seeded_whole(pkg_root)
+
+
+def test_a_build_that_compiles_says_so_and_a_seeded_one_is_quiet(tmp_path, build_cache,
+                                                                 warmups, caplog):
+    """The warm-up is a first run's one long wait: the command line names it."""
+    caplog.set_level("WARNING", logger="fmus.fmi_support.packaging")
+    first = _stage(tmp_path / "a", with_cache=True)
+    packaging._compile_kernels(first.parent, first, ROOT, "kern.kern:f")
+    said = [r.getMessage() for r in caplog.records]
+    assert len(said) == 1 and said[0].startswith("model: compiling the model's kernels")
+    assert "first build of these sources only" in said[0]
+    caplog.clear()
+    second = _stage(tmp_path / "b", with_cache=False)
+    packaging._compile_kernels(second.parent, second, ROOT, "kern.kern:f")
+    assert not caplog.records
