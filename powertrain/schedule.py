@@ -301,8 +301,9 @@ class InterconnectSchedule:
         The same block functions on the same values, so the same results bit for bit
         (``tests/powertrain/test_pt_compiled.py``). The pass is written as a module into a
         private cache folder (:func:`_cache_folder`), named by the hash of its text and of
-        the twins' source, and compiled with numba's disk cache: about 4 s the first time,
-        then loaded (without a usable folder it is compiled in memory at each load, ~1 s).
+        the files whose code it holds (``kernels.PASS_SOURCES``), and compiled with numba's
+        disk cache: about 6 s the first time, then loaded in ~0.3 s (without a usable folder
+        it is compiled in memory at each load).
         """
         if self._numba is not None:
             return self._numba or None
@@ -481,7 +482,7 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
         except OSError:
             pass
     _log.warning("%s: compiling the power train's pass (no private cache folder: at every "
-                 "run, about a second)", name)
+                 "run, a few seconds)", name)
     namespace = dict(env)
     exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
     return tuple(njit(namespace[n]) for n in ("evaluate", "outputs", "update"))

@@ -60,7 +60,7 @@ class IOSystemStepper:
         ones) is evaluated by the numba pass of
         :meth:`~powertrain.schedule.InterconnectSchedule.compile_numba` (the same results bit
         for bit, ~1 µs a pass instead of ~8); off by default (a host that steps long enough to
-        pay for loading it, ~0.2 s from the cache, turns it on).
+        pay for loading it, ~0.3 s from the cache, turns it on).
 
     Attributes
     ----------

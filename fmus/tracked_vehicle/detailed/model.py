@@ -30,14 +30,13 @@ from ..inputs import InputHold, check_step
 from ..options import VehicleOptions
 from ..ports import INPUT_NAMES, output_names, rut_slots
 from ..poses import BodyPoses
-from ..rigid import rotation_into
 from ..settling import SettleCriterion, SettleReport, settle
 from ..soil import SoilParameters, load_soil, soil_table
 from ..soil.link_force import N_SOIL_STATE, S_J_LAT, S_J_LONG
 from ..soil.parameters import F_LAW, LAW_FIRM
 from ..state_image import StateImage
 from ..terrain import Terrain, flat
-from ..terrain.ground_memory import GroundMemory, rut_profile_behind, start_memory
+from ..terrain.ground_memory import GroundMemory, start_memory
 from ..terrain.rut_outputs import RUT_BAND, RUT_GAP, RUT_PROFILE_STATIONS, RUT_WIDTH_SHARE
 from ..vehicle_data import VehicleData, load_vehicle
 from .dynamics import system
@@ -64,6 +63,7 @@ from .outputs import (
     missing_tiles_packed,
     output_layout,
     output_vector,
+    rut_into,
     step_outputs,
     step_outputs_pack,
 )
@@ -195,7 +195,7 @@ class DetailedVehicle:
              RUT_PROFILE_STATIONS),
             (min(self.out_geo.idler_x, self.out_geo.sprocket_x), *self.out_geo.track_y,
              data.track.width, RUT_GAP, RUT_BAND, RUT_WIDTH_SHARE))
-        self._r0 = pack.r0  # the chassis position at the step's start, written by the step
+        self._out_pack = pack  # its r0: the chassis position at the step's start (step writes)
         self._step_out = hold(pack)
         self.settle_report = None
         self._packed: tuple[tuple, PackedSystem] | None = None
@@ -367,11 +367,11 @@ class DetailedVehicle:
         b = self.bodies
         c = self.index.chassis
         vz0 = float(b.v[c, 2])
-        self._r0[:] = b.r[c]  # the step means' start (_compute_outputs)
+        self._out_pack.r0[:] = b.r[c]  # the step means' start
         yaw0 = chassis_yaw(b.q, c)
         self._advance(dt, values)
         self.time += dt
-        # _compute_outputs(vz0, dt, start) in one compiled call, bit for bit
+        # every output of the step, the step means and the rut, in one compiled call
         vals = np.zeros(len(self.output_names))
         if not step_outputs(self._packed_system(), self._step_out, vz0, dt, yaw0, vals):
             bad = [k for k, x in zip(self.output_names, vals, strict=True) if not math.isfinite(x)]
@@ -380,16 +380,13 @@ class DetailedVehicle:
         self._last_diag = self.work.diag.copy()
         return vals
 
-    def _compute_outputs(self, vz0: float, dt: float,
-                         start: tuple[np.ndarray, float] | None = None) -> np.ndarray:
-        """The output vector (port order) of the current state and the last step's means."""
-        means = None
-        if start is not None and dt > 0:
-            means = (start[0], start[1], self.work.spin_acc)
+    def _compute_outputs(self, vz0: float) -> np.ndarray:
+        """The output vector (port order) of the current state, no step behind it (after
+        creation, a restore or a release: the step's own are :func:`.outputs.step_outputs`')."""
         values = np.zeros(len(self.output_names))
         output_vector(self.bodies, self.index.chassis, self._layout, self.work.bu_acc,
                       self.work.wh_acc, self.ground.sinkage, self.ground.acc_pressure, vz0,
-                      dt, self.work.rot if dt > 0 else None, means, values)
+                      0.0, None, None, values)
         self._rut_into(values)
         return values
 
@@ -405,21 +402,12 @@ class DetailedVehicle:
         return {names[i]: float(values[i]) for i in picked}
 
     def _rut_into(self, values: np.ndarray) -> None:
-        """The rut outputs into their slots of the output vector ``values``."""
-        slots = self._rut_slots
+        """The rut outputs into their slots of the output vector ``values`` (the step's
+        compiled :func:`.outputs.rut_into`)."""
         if self.memory is not None:
-            c = self.index.chassis
-            # one compiled A(q), ~1 us (the broadcasting rotation_matrix: ~14 us)
-            ac = rotation_into(self.bodies.q[c], np.empty((3, 3)))
-            heading = np.array([ac[0, 0], ac[1, 0]])
-            heading /= np.linalg.norm(heading)
-            geo = self.out_geo
-            rear_x = min(geo.idler_x, geo.sprocket_x)
-            for side in range(2):
-                rear = self.bodies.r[c] + ac @ np.array([rear_x, geo.track_y[side], 0.0])
-                values[slots.depth[side]] = rut_profile_behind(
-                    self.memory, rear[:2], heading, self.data.track.width,
-                    values[slots.profile[side]])
+            p = self._out_pack
+            rut_into(self.bodies.q, self.bodies.r, self.index.chassis, self.memory.field,
+                     p.rut_slots, p.rut_geo, values)
 
     def outputs(self) -> dict[str, float]:
         """Outputs of the last step (after creation: of the settled state)."""
@@ -650,7 +638,7 @@ class DetailedVehicle:
 
     def _refresh_outputs(self) -> None:
         c = self.index.chassis
-        self._last = self._compute_outputs(float(self.bodies.v[c, 2]), 0.0)
+        self._last = self._compute_outputs(float(self.bodies.v[c, 2]))
 
 
 def create_detailed(options: VehicleOptions) -> DetailedVehicle:
