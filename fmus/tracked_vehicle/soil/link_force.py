@@ -22,8 +22,14 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from ..terrain.kernel import TOLERANCE, height_gradient, ray_to_surface, soil_index_point
-from ..terrain.memory_kernel import M_INV_CELL, NO_TILE, read_near_all, write_footprint
+from ..terrain.kernel import (
+    TOLERANCE,
+    height_gradient,
+    level_over,
+    ray_to_surface,
+    soil_index_point,
+)
+from ..terrain.memory_kernel import M_INV_CELL, NO_TILE, _cell_of, read_near_all, write_footprint
 from ._numba_cache import install as _install_stamped_cache
 from .laws import point_stresses
 from .memory_law import memory_point_stresses, plastic_depth, shear_from_soil, shear_to_soil
@@ -59,6 +65,40 @@ def _above_ground(px, py, pz, kind, params, grid, grid_meta):
     (``benchmarks/bench_ditch.py --kernels``)."""
     z, _zx, _zy = height_gradient(px, py, kind, params, grid, grid_meta)
     return z - pz <= TOLERANCE
+
+
+#: Relative and absolute slack [-], [m] of :func:`_above_rut`'s bounds: far above the rounding
+#: of the ray's arithmetic (~1e-16 relative) and its tolerance (``TOLERANCE`` / u'3z <= 5e-10 m).
+RUT_SLACK = 1.0e-9
+
+
+@njit(cache=True, inline="always")
+def _above_rut(px, py, gap, ux, uy, uz, kind, params, keys, slots, cells, inv_cell, tile):
+    """Whether a sub-area ``gap`` [m] (> 0) below the original surface right beneath it lies
+    surely above the deformed surface, so that the ray along u'3 (``ux, uy, uz``, uz > 0) and
+    the field read at its crossing would find it there (``delta <= rut``: no contact).
+
+    Claimed only where the exact bound holds: the original surface is one level plane
+    (:func:`..terrain.kernel.level_over`) over every X the ray can reach, its crossing lies in
+    the same field cell as the point, and the gap (with slack for the ray's tolerance and
+    rounding) is below that cell's rut. On a level plane the ray's sinkage is at most
+    (gap + tolerance)·|u|/uz and the surface normal is vertical, so the kernel's test
+    ``delta <= rut_v / (u'3 · n)`` follows from ``gap < rut_v`` with that slack. One surface
+    evaluation and one field read instead of the ray's march (~70 ns): out-of-contact
+    sub-areas in the rut, between the road wheels, are most of those below the original
+    surface on soft soil (``benchmarks/bench_ditch.py --kernels``).
+    """
+    reach = (gap + RUT_SLACK) * (1.0 + RUT_SLACK) * math.sqrt(ux * ux + uy * uy + uz * uz) / uz
+    hx = reach * abs(ux) * (1.0 + RUT_SLACK) + RUT_SLACK
+    hy = reach * abs(uy) * (1.0 + RUT_SLACK) + RUT_SLACK
+    if not level_over(px, hx, kind, params):
+        return False
+    i0, j0 = _cell_of(inv_cell, px - hx, py - hy)
+    i1, j1 = _cell_of(inv_cell, px + hx, py + hy)
+    if i0 != i1 or j0 != j1:
+        return False
+    rut_v, _depth, _jx, _jy = read_near_all(keys, slots, cells, inv_cell, px, py, tile)
+    return (gap + RUT_SLACK) * (1.0 + RUT_SLACK) < rut_v * (1.0 - RUT_SLACK)
 
 
 @njit(cache=True)
@@ -326,9 +366,15 @@ def link_soil_wrench_memory(pos, rot, vel, omega, sub_offsets, sub_area, sub_hal
             py = pos[i, 1] + ry
             pz = pos[i, 2] + rz
             contact_state = state[i, s, S_IN_CONTACT]
-            if contact_state <= 0.5 and _above_ground(px, py, pz, kind, params, grid,
-                                                      grid_meta):
-                # no sinkage, as the ray would find; not parting, so its crossing is unused
+            gap = 0.0
+            if contact_state <= 0.5:  # not parting: the crossing matters only in contact
+                z_below, _zx, _zy = height_gradient(px, py, kind, params, grid, grid_meta)
+                gap = z_below - pz
+            if contact_state <= 0.5 and (gap <= TOLERANCE or _above_rut(
+                    px, py, gap, u3x, u3y, u3z, kind, params, keys, slots, cells, inv_cell,
+                    tile)):
+                # at or above the ground (the ray finds no sinkage, see _above_ground) or
+                # surely above its rut: either way no contact, as the ray would find
                 delta, gx, gy, nx, ny, nz = 0.0, px, py, 0.0, 0.0, 1.0
             else:
                 delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(

@@ -220,6 +220,49 @@ def height_gradient(x, y, kind, params, grid, grid_meta):
     return z, zx, zy
 
 
+LEVEL_MARGIN = 1.0e-9
+"""How far [m] a vertex or fillet must stay outside the span :func:`level_over` is asked
+about."""
+
+
+@njit(cache=True, inline="always")
+def level_over(x, half, kind, params):
+    """Whether the surface is one horizontal plane over ``x - half <= X <= x + half`` (any Y),
+    to the bit: :func:`height_gradient` gives the same height and zero slopes there.
+
+    True on ``FLAT`` ground without a base slope, and on a ``PROFILE`` without one where no
+    vertex and no fillet lies within ``half + LEVEL_MARGIN`` of ``x`` and the segment across
+    the span is level; False for every other kind (no claim). A solver on such a span works
+    on a plane: a ray from a point below it meets it after its vertical gap over the ray's
+    vertical component (the soil kernel's bound, :mod:`..soil.link_force`).
+
+    Parameters
+    ----------
+    x : float
+        Centre of the span [m].
+    half : float
+        Half its length [m], >= 0.
+    kind, params
+        The terrain, as from :meth:`Terrain.kernel_args`.
+    """
+    if params[1] != 0.0 or params[2] != 0.0 or not (math.isfinite(x) and half >= 0.0):
+        return False
+    if kind == FLAT:
+        return True
+    if kind != PROFILE:
+        return False
+    m = int(params[HEADER])
+    base = HEADER + 2
+    slope = params[HEADER + 1]  # before the first vertex
+    for i in range(m):
+        xi = params[base + 4 * i]
+        if abs(xi - x) <= half + 0.5 * params[base + 4 * i + 3] + LEVEL_MARGIN:
+            return False
+        if xi < x:
+            slope = params[base + 4 * i + 2]
+    return slope == 0.0
+
+
 @njit(cache=True, inline="always")
 def surface_point(x, y, kind, params, grid, grid_meta):
     """Ground height and upward unit normal at world (x, y).

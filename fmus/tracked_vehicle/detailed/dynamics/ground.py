@@ -106,7 +106,7 @@ def make_ground(links: np.ndarray, sub_offsets: np.ndarray, sub_area: float, wid
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hold_ground_forces(g, force, torque):
     """Add the soil wrench of the last evaluation again (multirate: the soil is sampled
     every few internal steps, see :func:`.system.advance`)."""
@@ -120,7 +120,7 @@ def hold_ground_forces(g, force, torque):
             g.acc_pressure[i, s] += g.pressure[i, s]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def ground_forces(g, h, r, v, rot, ww, force, torque):
     """Add the soil wrench of every link (force at its origin + moment), world axes.
 

@@ -196,7 +196,7 @@ def make_work(n_bodies: int, m: ForceModel) -> Work:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def element_forces(m, r, v, wk, rs_extra, ts_extra, with_energy):
     """Forces of all joints, springs and wheel/sprocket contacts (not ground, not drive).
 
@@ -229,7 +229,7 @@ def element_forces(m, r, v, wk, rs_extra, ts_extra, with_energy):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def drive_forces(m, h, r, v, wk, inputs, brake_z):
     """Sprocket drive and brake torques (reaction on the chassis) and the drawbar pull.
 
@@ -281,7 +281,7 @@ def drive_forces(m, h, r, v, wk, inputs, brake_z):
     return p_in, p_brake
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _finite(r, v, w, c):
     s = r[c, 0] + r[c, 1] + r[c, 2] + v[c, 0] + v[c, 1] + v[c, 2] + w[c, 0] + w[c, 1] + w[c, 2]
     return np.isfinite(s)
