@@ -74,6 +74,9 @@ def wheel_contacts(wh_body, wh_side, wh_radius, wh_disc_offset, wh_disc_half_wid
         s = wh_side[iw]
         reach2 = wh_reach[iw] * wh_reach[iw]
         rad = wh_radius[iw]
+        # a contact point with rho^2 at or beyond this is surely outside the radius: sqrt is
+        # correctly rounded and monotone, so rho >= rad and delta <= 0 (its root is skipped)
+        outside2 = rad * rad * (1.0 + 1.0e-12)
         for lk in range(side_lo[s], side_hi[s]):
             dx = r[lk, 0] - r[w, 0]
             dy = r[lk, 1] - r[w, 1]
@@ -108,7 +111,10 @@ def wheel_contacts(wh_body, wh_side, wh_radius, wh_disc_offset, wh_disc_half_wid
                         continue
                     qx = cx + r00 * s0 + r01 * s1 + r02 * s2
                     qz = cz + r20 * s0 + r21 * s1 + r22 * s2
-                    rho = np.sqrt(qx * qx + qz * qz)
+                    rho2 = qx * qx + qz * qz
+                    if rho2 >= outside2:
+                        continue
+                    rho = np.sqrt(rho2)
                     delta = rad - rho
                     if delta <= 0.0 or rho < 1e-9:
                         continue
@@ -129,9 +135,8 @@ def wheel_contacts(wh_body, wh_side, wh_radius, wh_disc_offset, wh_disc_half_wid
             lax, lay, laz, px, py, pz, vlx, vly, vlz = body_point(
                 lk, link_guide[0], link_guide[1], link_guide[2], r, rot, v, ww)
             qx, qy, qz = to_body(w, rot, px - r[w, 0], py - r[w, 1], pz - r[w, 2])
-            rho = np.sqrt(qx * qx + qz * qz)
             excess = abs(qy) - wh_guide_free[iw]
-            if rho >= wh_guide_radius[iw] or excess <= 0.0:
+            if excess <= 0.0 or np.sqrt(qx * qx + qz * qz) >= wh_guide_radius[iw]:
                 continue
             sgn = 1.0 if qy > 0.0 else -1.0
             nx, ny, nz = to_world(w, rot, 0.0, -sgn, 0.0)

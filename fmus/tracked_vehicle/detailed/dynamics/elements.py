@@ -72,7 +72,9 @@ def bushings(body, pa, pb, k, c, free, r, rot, v, ww, force, torque, acc, stretc
         # most elements (every pin) have no free direction: their projection would subtract
         # zeros, so it is skipped (the same values, for finite separations)
         guided = free[e, 0] != 0.0 or free[e, 1] != 0.0 or free[e, 2] != 0.0
-        ux, uy, uz = to_world(a, rot, free[e, 0], free[e, 1], free[e, 2])
+        ux, uy, uz = 0.0, 0.0, 0.0  # the free direction, world: only a guide reads it
+        if guided:
+            ux, uy, uz = to_world(a, rot, free[e, 0], free[e, 1], free[e, 2])
         smax = 0.0
         for j in range(2):
             aax, aay, aaz, pax, pay, paz, vax, vay, vaz = body_point(
