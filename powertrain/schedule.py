@@ -26,6 +26,7 @@ import stat
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 from operator import itemgetter
 from pathlib import Path
 from typing import Any
@@ -118,6 +119,7 @@ class InterconnectSchedule:
         self.outputs_fn: Callable[..., tuple[list[float], tuple[Any, ...]]] | None = None
         self.update_fn: Callable[..., list[float]] | None = None
         self._numba: tuple[Callable[..., Any], ...] | None = None  # () when not possible
+        self._numba_arrays: tuple[Callable[..., Any], Callable[..., Any]] | None = None
 
     # -- construction -------------------------------------------------------------------------
     def _build_schedule(self, full: np.ndarray) -> tuple[_Call, ...]:
@@ -320,8 +322,43 @@ class InterconnectSchedule:
                   getattr(kernels, b.kernel.upd) if b.kernel.upd else None,
                   b.kernel.constants(b._current_params)) for b in blocks]
         source, env = self._source(kernels=found)
-        self._numba = _compiled_pass(self.sys.name, source, env)
+        evaluate, outputs, update, arrays = _compiled_pass(self.sys.name, source, env)
+        self._numba, self._numba_arrays = (evaluate, outputs, update), arrays
         return self._numba
+
+    @property
+    def kept_size(self) -> int:
+        """How many block inputs the state updates read (the flat ``kept`` of
+        :meth:`compile_numba_arrays`)."""
+        return sum(len(self._in_plans[bi][1]) for bi in self._stateful)
+
+    @property
+    def buffer_size(self) -> int:
+        """Length of the buffer of :meth:`compile_numba_arrays`."""
+        return self.sys.nstates + self.sys.ninputs + self.kept_size + self.sys.noutputs
+
+    def compile_numba_arrays(self) -> tuple[Callable[..., Any], Callable[..., Any]] | None:
+        """The compiled pass over arrays, for a host that steps it every macro step (issue 14):
+        ``(advance_arrays, outputs_arrays)`` from the module of :meth:`compile_numba` (None
+        where that is None).
+
+        Both work on one float64 buffer ``b`` of :attr:`buffer_size`: the state ``x``
+        (``nstates``), the input ``ku`` of the last outputs (``ninputs``), the block inputs
+        ``kept`` the state updates read from that pass (:attr:`kept_size`, flat, in the order
+        of ``outputs``' second result) and the outputs ``y`` (``noutputs``), in this order.
+        ``advance_arrays(k0, n, ts, t_out, hit, b, u)`` advances ``x`` over the samples
+        ``k0 .. k0+n-1`` (period ``ts`` [s]) with the input ``u`` (a float64 array), the first
+        sample by ``update`` from ``kept`` when ``hit`` and ``u`` equals ``ku`` (element by
+        element, as a tuple compares), else by ``evaluate``; then writes the outputs at
+        ``t_out`` into ``y``, their ``kept`` and ``ku = u``. ``outputs_arrays(t, hit, b, u)``
+        writes the outputs at ``x`` and ``u`` the same way, or leaves the buffer as it is when
+        ``hit`` and ``u`` equals ``ku``. Each returns the sum of the inputs, outputs (and the
+        new state), finite when every value is, and writes nothing when it is not. The same
+        block calls on the same values as the tuple pass, so the same results bit for bit.
+        """
+        if self.compile_numba() is None:
+            return None
+        return self._numba_arrays
 
     def _source(self, kernels: list[tuple[Any, Any, np.ndarray]] | None
                 ) -> tuple[str, dict[str, Any]]:
@@ -421,7 +458,64 @@ class InterconnectSchedule:
             lines.append("    xn = list(x)")
         lines.extend(updates)
         lines.append("    return xn")
+        if compiled:
+            lines.extend(self._array_source([len(self._in_plans[bi][1])
+                                             for bi in self._stateful], len(ys)))
         return "\n".join(lines) + "\n", env
+
+    def _array_source(self, kept_sizes: list[int], n_y: int) -> list[str]:
+        """The lines of the compiled pass's array functions (:meth:`compile_numba_arrays`):
+        ``advance_arrays`` and ``outputs_arrays``, the passes of ``evaluate``, ``update`` and
+        ``outputs`` over one buffer written in place (no tuple crosses into Python)."""
+        n_u, n_x = self.sys.ninputs, self.sys.nstates
+        o_ku, o_kept = n_x, n_x + n_u
+        o_y = o_kept + sum(kept_sizes)
+
+        def items(name: str, n: int, offset: int = 0) -> str:
+            return "(" + "".join(f"{name}[{offset + i}], " for i in range(n)) + ")"
+
+        def total(*parts: tuple[str, int, int]) -> str:
+            terms = [f"{name}[{offset + i}]" for name, n, offset in parts for i in range(n)]
+            return " + ".join(terms) or "0.0"
+
+        same_u = "".join(f" and u[{i}] == b[{o_ku + i}]" for i in range(n_u))
+        offsets = np.cumsum([o_kept, *kept_sizes])
+        kept = "(" + "".join(
+            "(" + "".join(f"b[{j}], " for j in range(int(a), int(c))) + "), "
+            for a, c in pairwise(offsets)) + ")"
+        outs = [f"b[{o_y + i}] = yt[{i}]" for i in range(n_y)]
+        outs += [f"b[{int(offsets[k]) + i}] = kt[{k}][{i}]"
+                 for k, size in enumerate(kept_sizes) for i in range(size)]
+        outs += [f"b[{o_ku + i}] = u[{i}]" for i in range(n_u)]
+        state = [f"b[{i}] = xt[{i}]" for i in range(n_x)]
+        return [
+            "",
+            "def advance_arrays(k0, n, ts, t_out, hit, b, u):",
+            "    ut = " + items("u", n_u),
+            "    xt = " + items("b", n_x),
+            f"    if hit{same_u}:",
+            f"        xt = update(k0 * ts, xt, {kept})",
+            "    else:",
+            "        xt = evaluate(k0 * ts, xt, ut)[1]",
+            "    for k in range(k0 + 1, k0 + n):",
+            "        xt = evaluate(k * ts, xt, ut)[1]",
+            "    yt, kt = outputs(t_out, xt, ut)",
+            f"    total = {total(('ut', n_u, 0), ('xt', n_x, 0), ('yt', n_y, 0))}",
+            "    if math.isfinite(total):  # else nothing written: the caller's state holds",
+            *[f"        {ln}" for ln in state + outs],
+            "    return total",
+            "",
+            "def outputs_arrays(t, hit, b, u):",
+            f"    if hit{same_u}:",
+            f"        return {total(('u', n_u, 0), ('b', n_y, o_y))}",
+            "    ut = " + items("u", n_u),
+            "    xt = " + items("b", n_x),
+            "    yt, kt = outputs(t, xt, ut)",
+            f"    total = {total(('ut', n_u, 0), ('yt', n_y, 0))}",
+            "    if math.isfinite(total):",
+            *[f"        {ln}" for ln in outs],
+            "    return total",
+        ]
 
 
 def _cache_folder() -> Path | None:
@@ -444,16 +538,19 @@ def _cache_folder() -> Path | None:
     return folder
 
 
-def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, Any, Any]:
-    """``evaluate``, ``outputs``, ``update`` of ``source`` (reading ``env``: the twins by name,
-    the constants as arrays) compiled with numba, from a cached module when possible."""
+def _compiled_pass(name: str, source: str, env: dict[str, Any]
+                   ) -> tuple[Any, Any, Any, tuple[Any, Any]]:
+    """``evaluate``, ``outputs``, ``update`` and (``advance_arrays``, ``outputs_arrays``) of
+    ``source`` (reading ``env``: the twins by name, the constants as arrays) compiled with
+    numba, from a cached module when possible."""
     from numba import njit
 
     from . import kernels
 
     header = ["# A compiled power-train pass, written by powertrain.schedule.compile_numba",
               f"# for {name!r}; named by its hash, safe to delete.",
-              "import numpy as np", "from numba import njit", "from powertrain import kernels", ""]
+              "import math", "import numpy as np", "from numba import njit",
+              "from powertrain import kernels", ""]
     for key, value in env.items():
         if isinstance(value, np.ndarray):
             data = np.ascontiguousarray(value, dtype="<f8").tobytes().hex()  # exact, inf too
@@ -478,11 +575,19 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
             module = importlib.util.module_from_spec(spec)
             sys.modules[spec.name] = module  # numba's cache finds the module by its name
             spec.loader.exec_module(module)
-            return module.evaluate, module.outputs, module.update
+            return (module.evaluate, module.outputs, module.update,
+                    (module.advance_arrays, module.outputs_arrays))
         except OSError:
             pass
     _log.warning("%s: compiling the power train's pass (no private cache folder: at every "
                  "run, a few seconds)", name)
     namespace = dict(env)
     exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
-    return tuple(njit(namespace[n]) for n in ("evaluate", "outputs", "update"))
+    for n in _PASS_FUNCTIONS:  # compiled in place: each reads the others from this namespace
+        namespace[n] = njit(namespace[n])
+    return (namespace["evaluate"], namespace["outputs"], namespace["update"],
+            (namespace["advance_arrays"], namespace["outputs_arrays"]))
+
+
+#: The functions of a compiled pass's module.
+_PASS_FUNCTIONS = ("evaluate", "outputs", "update", "advance_arrays", "outputs_arrays")

@@ -33,6 +33,9 @@ GRID_TOLERANCE = 1e-9
 #: Internal RK4 step for continuous systems when none is given [s].
 DEFAULT_MAX_INTERNAL_STEP = 1e-3
 
+_NDARRAY = np.ndarray
+_FLOAT64 = np.dtype(np.float64)
+
 
 def _fast_schedule(sys: NonlinearIOSystem) -> InterconnectSchedule | None:
     if not isinstance(sys, InterconnectedSystem):
@@ -131,11 +134,27 @@ class IOSystemStepper:
                 self.compiled = True
         # (t, u, outputs, what the update reads) of the last outputs at the current state
         self._cache: tuple[float, tuple[float, ...], list[float], tuple[Any, ...]] | None = None
+        # the array pass (exchange, outputs_into): the state as an array beside the tuple,
+        # the last outputs, their input and their block inputs for the update, with flags
+        # saying which of state tuple and array is current and whether the cache holds
+        self._arrays = None
+        if self.compiled:
+            self._arrays = self._schedule.compile_numba_arrays()
+        if self._arrays is not None:  # [x, u of the last outputs, their kept, y]
+            self._buffer = np.zeros(self._schedule.buffer_size)
+            self._xa = self._buffer[: self._nx]
+            self._y = self._buffer[self._buffer.size - len(self.output_names):]
+        self._grid: tuple[float, int] | None = None  # a host step checked, its samples
+        self._u_shape = (self._nu,)
+        self._array_valid = False  # _xa equals _x
+        self._array_ahead = False  # _xa is the state, _x behind it
+        self._kept_t: float | None = None  # time of the array cache (None: empty)
 
     # -- state --------------------------------------------------------------------------------
     @property
     def state(self) -> np.ndarray:
         """A copy of the current state (for save/restore/rollback)."""
+        self._sync_tuple()
         return np.array(self._x, dtype=float)
 
     @state.setter
@@ -146,6 +165,15 @@ class IOSystemStepper:
                                f"state must be {self._nx} finite values, got {x.size}")
         self._x = tuple(x.tolist())
         self._cache = None
+        self._array_valid = self._array_ahead = False
+        self._kept_t = None
+
+    def _sync_tuple(self) -> None:
+        """The state tuple brought up to the array after the array pass stepped it."""
+        if self._array_ahead:
+            self._x = tuple(self._xa.tolist())
+            self._array_ahead = False
+            self._cache = None
 
     # -- evaluation ---------------------------------------------------------------------------
     def _check_input(self, t: float, u: Any) -> tuple[float, ...]:
@@ -194,6 +222,7 @@ class IOSystemStepper:
         numpy.ndarray
             Outputs in the order of :attr:`output_names`.
         """
+        self._sync_tuple()
         uu = self._check_input(t, u)
         if self._compiled is not None:
             values = self._outputs_at(t, uu)
@@ -225,11 +254,14 @@ class IOSystemStepper:
         StepperError
             If the step is off the sample grid, an input is not finite, or the state diverges.
         """
+        self._sync_tuple()
         if not (math.isfinite(dt) and dt > 0):
             raise StepperError(t, self.name, f"host step must be > 0 s, got {dt!r}")
         uu = self._check_input(t, u)
         if self._nx == 0:
             return
+        self._array_valid = False  # the tuple moves on; the array pass starts from it
+        self._kept_t = None
         if self.sample_period > 0:
             self._advance_discrete(t, dt, uu)
         else:
@@ -239,6 +271,93 @@ class IOSystemStepper:
                    if not math.isfinite(v)]
             if bad:
                 raise StepperError(t + dt, self.name, f"states {bad} are not finite")
+
+    # -- the array pass (issue 14) --------------------------------------------------------------
+    @property
+    def array_pass(self) -> bool:
+        """Whether :meth:`exchange` and :meth:`outputs_into` can serve (the compiled pass of a
+        discrete-time interconnection of built-in blocks)."""
+        return self._arrays is not None
+
+    def _usable(self, u: Any) -> bool:
+        """Whether ``u`` is what the array pass reads: a contiguous float64 vector of the
+        inputs (anything else, and it does not serve)."""
+        return (u.__class__ is _NDARRAY and u.dtype is _FLOAT64 and u.shape == self._u_shape
+                and u.flags.c_contiguous)
+
+    def exchange(self, t: float, dt: float, u: Any) -> np.ndarray | None:
+        """:meth:`advance` from ``t`` by ``dt`` with ``u``, then :meth:`outputs` at ``t + dt``
+        with ``u``, in one compiled call over arrays: the same state and outputs bit for bit
+        (the same block calls on the same values, and the outputs' cache as :meth:`advance`
+        and :meth:`outputs` keep it).
+
+        Parameters
+        ----------
+        t, dt : float
+            Start [s] and size [s] of the host step.
+        u : numpy.ndarray
+            Inputs (float64, in the order of :attr:`input_names`).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The outputs: this stepper's own array, valid until its next call (do not write
+            to it). None, with nothing changed, where the array pass does not serve (no
+            array pass, another input type, a step off the sample grid, a value that is not
+            finite): then call :meth:`advance` and :meth:`outputs`, which say what is wrong.
+        """
+        arrays = self._arrays
+        if arrays is None or not self._usable(u):
+            return None
+        ts = self.sample_period
+        grid = self._grid
+        if grid is None or grid[0] != dt:  # advance's checks of the step, once per size
+            if not (math.isfinite(dt) and dt > 0):
+                return None
+            n = round(dt / ts)
+            if n < 1 or abs(n * ts - dt) > GRID_TOLERANCE * max(dt, ts):
+                return None
+            grid = self._grid = (dt, n)
+        k0 = round(t / ts)
+        if abs(k0 * ts - t) > GRID_TOLERANCE * max(abs(t), ts):
+            return None
+        if not self._array_valid:
+            self._sync_tuple()
+            self._xa[:] = self._x
+            self._array_valid = True
+        # advance: the first sample from the cached outputs' pass when at the same (t, u)
+        t_k = k0 * ts
+        t_out = t + dt
+        total = arrays[0](k0, grid[1], ts, t_out, self._kept_t == t_k, self._buffer, u)
+        if not math.isfinite(total):  # nothing was written
+            return None
+        self._array_ahead = True
+        self._cache = None
+        self._kept_t = t_out
+        return self._y
+
+    def outputs_into(self, t: float, u: Any) -> np.ndarray | None:
+        """:meth:`outputs` at ``t`` with ``u`` in one compiled call over arrays (the same
+        values bit for bit).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The outputs, as :meth:`exchange` gives them; None, with nothing changed, where
+            the array pass does not serve: then call :meth:`outputs`.
+        """
+        arrays = self._arrays
+        if arrays is None or not self._usable(u):
+            return None
+        if not self._array_valid:
+            self._sync_tuple()
+            self._xa[:] = self._x
+            self._array_valid = True
+        total = arrays[1](t, self._kept_t == t, self._buffer, u)
+        if not math.isfinite(total):  # nothing was written
+            return None
+        self._kept_t = t
+        return self._y
 
     def _advance_discrete(self, t: float, dt: float, uu: tuple[float, ...]) -> None:
         ts = self.sample_period

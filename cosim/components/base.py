@@ -6,6 +6,10 @@ tuples, so no per-step dictionary is built in the hot loop. The life cycle is::
 
     set_parameter(...)*  ->  initialise(t0)  ->  [set_inputs, do_step, get_outputs]*  ->  terminate
 
+A fixed-step master may call :meth:`Component.exchange` (the three calls of a step in one)
+and :meth:`Component.outputs_for` (set inputs, get outputs) instead; by default they are
+those calls, and a component that serves them faster gives the same values.
+
 ``save_state`` / ``restore_state`` are available where :attr:`Component.can_save_state` is
 true (needed for iterative coupling and adaptive steps, which roll back).
 """
@@ -247,6 +251,45 @@ class Component(ABC):
     @abstractmethod
     def get_outputs(self) -> np.ndarray:
         """All outputs, in :attr:`outputs` order, SI units, at the current time."""
+
+    def exchange(self, t: float, h: float, inputs: np.ndarray) -> np.ndarray:
+        """One macro step in one call: :meth:`set_inputs`, :meth:`do_step` from ``t`` [s] by
+        ``h`` [s], :meth:`get_outputs` (what the master's fixed-step pass calls, issue 14).
+
+        A component may serve it faster (fewer Python calls and checks a step), with the
+        same values and the same errors as the three calls; this default is the three calls.
+
+        Parameters
+        ----------
+        t, h : float
+            Start [s] and size [s] > 0 of the step.
+        inputs : ndarray
+            All inputs, in :attr:`inputs` order, SI units, held over the step (the caller
+            does not use the array again).
+
+        Returns
+        -------
+        ndarray
+            All outputs at ``t + h``, in :attr:`outputs` order. It may be the component's
+            own array: read it before the next call to the component, never write to it.
+        """
+        self.set_inputs(inputs)
+        self.do_step(t, h)
+        return self.get_outputs()
+
+    def outputs_for(self, inputs: np.ndarray) -> np.ndarray:
+        """New inputs at the current time and the outputs they give: :meth:`set_inputs`,
+        then :meth:`get_outputs` (the master's refresh of direct-feedthrough outputs at a
+        communication point). Served faster where a component can, with the same values;
+        the result as :meth:`exchange`'s.
+
+        Parameters
+        ----------
+        inputs : ndarray
+            All inputs, in :attr:`inputs` order, SI units.
+        """
+        self.set_inputs(inputs)
+        return self.get_outputs()
 
     def save_state(self) -> object:
         """Snapshot of the complete state, for :meth:`restore_state`."""

@@ -165,6 +165,26 @@ class IOSystemComponent(Component):
         except PowertrainError as exc:
             raise StepError(self._t, self.name, str(exc)) from exc
 
+    def exchange(self, t: float, h: float, inputs: np.ndarray) -> np.ndarray:
+        """:meth:`set_inputs`, :meth:`do_step`, :meth:`get_outputs` in one call: through the
+        stepper's compiled array pass where it has one
+        (:meth:`~powertrain.stepper.IOSystemStepper.exchange`, the same values bit for bit),
+        else (and for every error, which the three calls then name) the three calls."""
+        y = self.stepper.exchange(t, h, inputs)
+        if y is None:
+            return super().exchange(t, h, inputs)
+        self._u = inputs
+        self._t = t + h
+        return y
+
+    def outputs_for(self, inputs: np.ndarray) -> np.ndarray:
+        """:meth:`set_inputs` and :meth:`get_outputs` in one call, as :meth:`exchange`."""
+        y = self.stepper.outputs_into(self._t, inputs)
+        if y is None:
+            return super().outputs_for(inputs)
+        self._u = inputs
+        return y
+
     def save_state(self) -> object:
         """Time, state vector and inputs."""
         return (self._t, self.stepper.state, np.array(self._u, copy=True))

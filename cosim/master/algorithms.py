@@ -53,6 +53,13 @@ from ..components.driver import EventTrack
 from ..errors import CosimError
 from .wiring import Wiring
 
+#: The fixed-step pass without extrapolation or iteration calls each component once a macro
+#: step (:meth:`~cosim.components.base.Component.exchange`) and once in the refresh
+#: (:meth:`~cosim.components.base.Component.outputs_for`), over per-run plans of bound calls
+#: and index arrays (issue 14: the per-macro-step cost of the chain). Components give the same
+#: values either way; off: set_inputs, do_step and get_outputs, as every other pass calls them.
+ONE_CALL = True
+
 
 class AlgorithmError(CosimError, ValueError):
     """The master algorithm is configured with impossible values."""
@@ -286,6 +293,52 @@ class MacroStepper:
              and comps[ci].can_interpolate_inputs)
             for ci in order
         ]
+
+    @property
+    def plain(self) -> bool:
+        """Whether a step is one pass with the inputs held (no extrapolation, iteration or
+        adaptive step): :meth:`plain_step` may take it."""
+        return self._plain
+
+    def prepare(self) -> None:
+        """Bind the calls of :meth:`plain_step` (at the start of a run: a component's methods
+        as they are then)."""
+        comps, slices, src = self.components, self.slices, self.wiring.source_index
+        self._one_call = tuple((ci, comps[ci].exchange, src[ci], slices[ci],
+                                tuple(self.overrides[ci])) for ci in self.order)
+        self._refresh_calls = tuple((ci, comps[ci].outputs_for, src[ci], slices[ci],
+                                     tuple(self.overrides[ci]))
+                                    for ci in self.wiring.propagation)
+
+    def plain_step(self, t: float, h: float, y0: np.ndarray) -> np.ndarray:
+        """One macro step of a plain algorithm (:attr:`plain`) from ``t`` [s] by ``h`` [s]:
+        the pass and the refresh of :meth:`step`, one call per component each
+        (:data:`ONE_CALL`; :meth:`prepare` first). The same values as :meth:`step`'s.
+
+        Returns
+        -------
+        ndarray
+            The new global vector at ``t + h`` (outputs and held constants).
+        """
+        new = y0.copy()
+        source = new if self.gauss_seidel else y0
+        clock, perf = self._clock, time.perf_counter
+        for ci, exchange, idx, sl, overrides in self._one_call:
+            u = source[idx]
+            for k, track in overrides:
+                u[k] = track.value(t, u[k])
+            c0 = perf()
+            new[sl] = exchange(t, h, u)
+            clock[ci] += perf() - c0
+        t_end = t + h
+        for ci, outputs_for, idx, sl, overrides in self._refresh_calls:
+            u = new[idx]
+            for k, track in overrides:
+                u[k] = track.value(t_end, u[k])
+            c0 = perf()
+            new[sl] = outputs_for(u)
+            clock[ci] += perf() - c0
+        return new
 
     # -- state -----------------------------------------------------------------------
     def save(self) -> list[object]:

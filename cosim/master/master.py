@@ -26,6 +26,7 @@ import numpy as np
 from ..components.base import Causality, Component, ComponentTerminated, StepDiscarded
 from ..components.driver import Event, EventTrack
 from ..errors import CosimError, StepError, WiringError
+from . import algorithms
 from .algorithms import Algorithm, MacroStepper, StepSizeController
 from .clock import Clock
 from .observers import Observer
@@ -237,6 +238,8 @@ class Master:
 
     def _loop(self, clock: Clock, y: np.ndarray, result: RunResult, stop: _StopRequest) -> float:
         alg, stepper, wiring = self.algorithm, self.stepper, self.wiring
+        if stepper.plain and alg.adaptive is None and algorithms.ONE_CALL:
+            return self._loop_plain(clock, y, result, stop)
         ctl = (StepSizeController(alg.adaptive, clock.tick)
                if alg.adaptive is not None else None)
         ticks = 1 if ctl is None else ctl.clamp(alg.step / clock.tick)
@@ -310,4 +313,51 @@ class Master:
             if ctl is not None:
                 ticks = ctl.next_ticks(taken, outcome.error, outcome.order, rejected_last)
                 rejected_last = False
+        return self._t_end
+
+    def _loop_plain(self, clock: Clock, y: np.ndarray, result: RunResult,
+                    stop: _StopRequest) -> float:
+        """:meth:`_loop` for a plain fixed-step algorithm (one pass a step, inputs held: no
+        rollback, no step control), over :meth:`MacroStepper.plain_step`: the same steps,
+        checks, results and errors, without the general loop's per-step bookkeeping."""
+        stepper = self.stepper
+        stepper.prepare()
+        step = stepper.plain_step
+        observers = tuple(self.observers)
+        n_out = self.wiring.n_outputs
+        tracks = bool(self._parameter_tracks)
+        n_end, t0, tick, t_stop = clock.n_end, clock.t0, clock.tick, clock.t_stop
+        k, t = 0, clock.time(0)
+        min_h, max_h = result.min_step, result.max_step
+        while k < n_end and not stop.requested:
+            k += 1
+            t_next = t_stop if k >= n_end else t0 + k * tick  # Clock.time(k)
+            h = t_next - t
+            self._t_try = t_next
+            if tracks:
+                self._apply_parameter_events(t)
+            try:
+                y = step(t, h, y)
+            except ComponentTerminated as end:
+                # FMI 2.0: the FMU ended the simulation; a normal end at the last
+                # communication point every component reached.
+                result.terminated_by, result.terminated_at = end.component, end.time
+                break
+            except StepDiscarded as exc:
+                raise StepError(exc.time, exc.component, f"{exc.message}. It discarded "
+                                "the step, and a fixed-step master cannot redo it "
+                                "smaller: use master.algorithm = 'adaptive' (needs "
+                                "components that can save their state)") from None
+            if not math.isfinite(_sum(y)):
+                self._check_finite(y, t_next)
+            result.macro_steps += 1
+            result.iterations += 1
+            if h < min_h:
+                min_h = result.min_step = h
+            if h > max_h:
+                max_h = result.max_step = h
+            self._t_end = t = t_next
+            values = y[:n_out]
+            for obs in observers:
+                obs.record(t_next, values)
         return self._t_end
