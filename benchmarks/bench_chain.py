@@ -10,15 +10,17 @@ master, Gauss–Seidel at the scenario's 1 ms macro step, results written to a C
 * the overhead = chain − model: the master, the power train, the driver, the FMU calls and
   the results file;
 * the split by component as the master times it (wall clock: each component's
-  set_inputs/do_step/get_outputs calls; the vehicle FMU's include the model) and the master's
+  calls, one ``exchange`` a step or the three; the vehicle FMU's include the model) and the master's
   own share with the results file (the rest).
 
 The chain and the model are timed in process CPU time (fairer than the wall clock on a
 shared machine); the split is in wall time, so read it as shares.
 
-``--compare`` runs the chain in five cases, interleaved, ``--repeat`` times each, and prints
-them side by side with their ratios: ``fast`` (everything on), ``py pass`` (the power train's
-Python pass instead of its compiled one, ``COMPILED_PASS`` of
+``--compare`` runs the chain in six cases, interleaved, ``--repeat`` times each, and prints
+them side by side with their ratios: ``fast`` (everything on), ``3 calls`` (the master's
+set_inputs/do_step/get_outputs per component instead of one ``exchange`` call each and the
+leaner fixed-step loop, ``ONE_CALL`` of :mod:`cosim.master.algorithms` off), ``py pass`` (also
+the power train's Python pass instead of its compiled one, ``COMPILED_PASS`` of
 :mod:`cosim.components.iosystem` off), ``csv here`` (also the results rows
 formatted in this process, ``BACKGROUND`` of :mod:`cosim.master.observers` off), ``library``
 (also the FMU through its shared library, ``IN_PROCESS`` of :mod:`cosim.components.fmu` off)
@@ -28,8 +30,9 @@ runs beside the chain, on another core when there is one.
 
 ``--split`` runs the fast case once more with every component call, the results file and
 the model timed in thread CPU time, and prints the CPU split per macro step: each
-component's set_inputs/do_step/get_outputs (the vehicle less the model: the FMU wrapper and
-the slave's checks), the results file, the model, and the master's own (the rest). The
+component's calls (``exchange`` and, in the refresh, ``outputs_for``; the three calls with
+``ONE_CALL`` off; the vehicle less the model: the FMU wrapper and the slave's checks), the
+results file, the model, and the master's own (the rest). The
 probe's own clock reads (about a dozen a step) land in the parts, so read them as shares.
 
     .venv/bin/python benchmarks/bench_chain.py [--seconds 2] [--repeat 3] [--compare] [--split]
@@ -98,8 +101,13 @@ def run_chain(seconds: float, split: bool = False) -> dict:
         master.observers.append(cpu)
         parts: dict[str, float] = {}
         if split:
+            from cosim.master import algorithms
+
+            # the calls the master makes: one a step (and one in the refresh) or three
+            calls = (("exchange", "outputs_for") if algorithms.ONE_CALL and master.stepper.plain
+                     else ("set_inputs", "do_step", "get_outputs"))
             for comp in comps:
-                for attr in ("set_inputs", "do_step", "get_outputs"):
+                for attr in calls:
                     _time_calls(comp, attr, parts, comp.name)
             _time_calls(master.observers[-2], "record", parts, "results file")
         model = _ModelClock(time.thread_time if split else time.process_time)
@@ -234,10 +242,11 @@ class _ModelClock:
 
 
 def _set_fast(on: bool, in_process: bool | None = None, background: bool | None = None,
-              compiled: bool | None = None) -> None:
+              compiled: bool | None = None, one_call: bool | None = None) -> None:
     from cosim.components import fmu, iosystem
-    from cosim.master import observers
+    from cosim.master import algorithms, observers
 
+    algorithms.ONE_CALL = on if one_call is None else one_call
     iosystem.COMPILED_PASS = on if compiled is None else compiled
     fmu.FAST_ACCESS = on
     fmu.IN_PROCESS = on if in_process is None else in_process
@@ -248,10 +257,13 @@ def _set_fast(on: bool, in_process: bool | None = None, background: bool | None 
 
 
 #: What each case of ``--compare`` switches on: (fast access, in-process FMU path, results
-#: rows formatted by the helper process, the power train's compiled pass).
-CASES = {"fast": (True, True, True, True), "py pass": (True, True, True, False),
-         "csv here": (True, True, False, False), "library": (True, False, False, False),
-         "standard": (False, False, False, False)}
+#: rows formatted by the helper process, the power train's compiled pass, one call per
+#: component and macro step).
+CASES = {"fast": (True, True, True, True, True), "3 calls": (True, True, True, True, False),
+         "py pass": (True, True, True, False, False),
+         "csv here": (True, True, False, False, False),
+         "library": (True, False, False, False, False),
+         "standard": (False, False, False, False, False)}
 
 
 def main() -> None:
@@ -318,7 +330,7 @@ def main() -> None:
         print(f"      the master alone (the chain's wiring, components that do nothing, the "
               f"results file): {r['master alone'] * 1e6:.1f} us/step")
     if args.compare:
-        for other in ("py pass", "csv here", "library", "standard"):
+        for other in tuple(CASES)[1:]:
             print(f"  {other} / fast per step: {per[other] / per['fast']:.2f}; overhead "
                   f"{other} / fast: {(per[other] - m) / (per['fast'] - m):.2f}")
 

@@ -193,6 +193,7 @@ class FmuComponent(Component):
         self._pending_parameters: dict[str, Any] = {}
         self._parameter_values: dict[str, Any] = {}
         self._fmu: FMU2Slave | None = None
+        self._one_call: tuple[Any, list[int], list[int]] | None = None
         self._unzip_dir: str | None = None
         self._fatal = False
         self._time = 0.0
@@ -452,6 +453,10 @@ class FmuComponent(Component):
         """Bind the value buffers, set up, set the parameters and initialise."""
         self._in_vr.bind(fmu)
         self._out_vr.bind(fmu)
+        # in process with all inputs and outputs Real: the step's three calls in one
+        ins, outs = self._in_vr.real_list, self._out_vr.real_list
+        self._one_call = (None if ins is None or outs is None
+                          or not hasattr(fmu, "exchange") else (fmu.exchange, ins, outs))
         try:
             fmu.setupExperiment(startTime=float(t0))
         except FMICallException as exc:
@@ -487,6 +492,32 @@ class FmuComponent(Component):
         if self._new_messages:
             self._flush_messages()
         self._time = t + h
+
+    def exchange(self, t: float, h: float, inputs: np.ndarray) -> np.ndarray:
+        """:meth:`set_inputs`, :meth:`do_step`, :meth:`get_outputs` in one call: for an FMU of
+        ours in process whose inputs and outputs are all Real
+        (:meth:`.fmu_inprocess.InProcessFmu.exchange`, with :data:`FAST_ACCESS`), the same
+        slave calls, values, statuses and errors; for any other FMU the three calls."""
+        fast = self._one_call
+        if fast is None or not FAST_ACCESS:
+            return super().exchange(t, h, inputs)
+        try:
+            status, y = fast[0](fast[1], inputs.tolist(), t, h, fast[2])
+        except FMICallException as exc:  # which call failed, as that call reports it
+            if exc.function == "fmi2SetReal":
+                raise self._fail(exc, "setting inputs") from None
+            self._time = t
+            if exc.function == "fmi2DoStep":
+                raise self._step_failed(exc, t, h) from None
+            self._time = t + h
+            raise self._fail(exc, "reading outputs") from None
+        if status == _WARNING:
+            self._time = t
+            self._warn(f"step [{t:.9g}, {t + h:.9g}] s")
+        if self._new_messages:
+            self._flush_messages()
+        self._time = t + h
+        return y
 
     def _warn(self, what: str) -> None:
         """``fmi2Warning``: the call succeeded; log it under this component with its messages."""
@@ -585,7 +616,7 @@ class FmuComponent(Component):
 
     def terminate(self) -> None:
         """Terminate, free the instance, unload the library, delete the extracted files."""
-        fmu, self._fmu = self._fmu, None
+        fmu, self._fmu, self._one_call = self._fmu, None, None
         if fmu is None:
             return
         try:
@@ -675,6 +706,12 @@ class _VrBuffers:
             self._direct = (fmu._functions["fmi2GetReal"], fmu._functions["fmi2SetReal"],
                             idx.size, vrs, view)
             self._direct_values = vals
+
+    @property
+    def real_list(self) -> list[int] | None:
+        """In process with every port Real, in port order: the value references as a list
+        (what the in-process calls take); else None."""
+        return None if self._py is None else self._py[1]
 
     def read(self) -> np.ndarray:
         py = self._py

@@ -119,6 +119,8 @@ class InProcessFmu:
             raise FMICallException(function="fmi2Instantiate", status=_FATAL) from exc
         # an FMU built before the slave had it reads its outputs as a list
         self._output_array = getattr(self.slave, "_output_array", None)
+        # and makes the step's three calls one by one (GuardedSlave._exchange_ready)
+        self._one_call = getattr(self.slave, "_exchange", None)
         self._drain()
 
     # -- the boundary -----------------------------------------------------------------
@@ -194,7 +196,7 @@ class InProcessFmu:
     def fmi2FreeInstance(self, component: Any) -> None:
         """Drop the slave."""
         self._drain()
-        self.slave = self._output_array = None
+        self.slave = self._output_array = self._one_call = None
 
     def freeLibrary(self) -> None:
         """Nothing to unload."""
@@ -255,6 +257,68 @@ class InProcessFmu:
             if got is not None:
                 return got.copy()
         return np.array(self.get_real_list(vrs), dtype=float)
+
+    def exchange(self, vin: list[int], values: list[float], t: float, h: float,
+                 vout: list[int]) -> tuple[int, np.ndarray]:
+        """:meth:`set_real_list` of the inputs, :meth:`fmi2DoStep` from ``t`` by ``h`` [s] and
+        :meth:`get_real_array` of the outputs in one call (issue 14): the same slave calls
+        with the same values under the same rules (the shim's), one after the other.
+
+        Returns
+        -------
+        (int, ndarray)
+            The step's status (OK or warning) and the outputs: the model's own vector where
+            the slave serves one (not a copy: read it before the next call, never write to
+            it), else a new array.
+
+        Raises
+        ------
+        FMICallException
+            As the three calls raise it; its ``function`` says which failed.
+        """
+        slave = self.slave
+        if self.fatal or slave is None:  # refused as each call refuses it
+            self.set_real_list(vin, values)
+        one = self._one_call
+        if one is not None:  # the slave makes the three calls as one where it can
+            try:
+                got = one(vin, values, t, h, vout)
+            except Exception as exc:
+                self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
+                self._finish("fmi2DoStep", _FATAL)
+            if got is not None:
+                ok, vector = got
+                status = self._finish("fmi2DoStep", _OK if ok else _DISCARD) if (
+                    slave.log_queue or not ok) else _OK
+                if vector is not None:
+                    return status, vector
+                return status, self.get_real_array(vout)
+        try:
+            slave.set_real(vin, values)
+        except Exception as exc:  # pythonfmu: any Python exception is fatal
+            self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
+            self._finish("fmi2SetReal", _FATAL)
+        if slave.log_queue:
+            self._finish("fmi2SetReal", _OK)
+        try:
+            ok = slave.do_step(t, h)
+        except Exception as exc:
+            self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
+            self._finish("fmi2DoStep", _FATAL)
+        status = self._finish("fmi2DoStep", _OK if ok else _DISCARD) if (
+            slave.log_queue or not ok) else _OK
+        vector = self._output_array
+        if vector is not None:
+            try:
+                got = vector(vout)
+            except Exception as exc:
+                self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
+                self._finish("fmi2GetReal", _FATAL)
+            if slave.log_queue:
+                self._finish("fmi2GetReal", _OK)
+            if got is not None:
+                return status, got
+        return status, np.array(self.get_real_list(vout), dtype=float)
 
     def set_real_list(self, vrs: list[int], values: list[float]) -> None:
         """Set Real ``vrs`` (the per-step write: its method known, not looked up)."""

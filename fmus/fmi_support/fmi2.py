@@ -84,6 +84,31 @@ class Fmi2Adapter(Fmi2Slave):
                      Fmi2Status.warning)
         return ok
 
+    def _exchange(self, vin: list[int], values: list[float], current_time: float,
+                  step_size: float, vout: list[int]) -> tuple[bool, Any] | None:
+        """``set_real(vin, values)``, :meth:`do_step` and ``_output_array(vout)`` in one call,
+        for a host in process (issue 14): the same checks, values and messages. None, with
+        nothing done, where they must be made one by one (:meth:`_exchange_ready`); else
+        ``(ok, vector)``: what ``do_step`` returned and, after a step that was ok, the outputs
+        as ``_output_array`` gives them (None: read them with ``get_real``)."""
+        try:
+            floats = list(map(float, values))
+        except (TypeError, ValueError):
+            return None
+        names = self._exchange_ready(vin, floats, current_time, step_size, vout)
+        if names is None:
+            return None
+        self._values.update(zip(names, floats, strict=True))  # as set_real stores them
+        # do_step: its checks passed in _exchange_ready
+        self._end_requested = ""
+        ok = self._guarded(current_time, self._do_step, current_time, step_size,
+                           dict(zip(names, floats, strict=True))) is not None
+        if ok and self._end_requested:  # FMI 2.0 cannot ask the host to stop
+            self.log(f"{self.instance_name}: t = {self._time:.9g} s: the model asks to end "
+                     f"the simulation ({self._end_requested}); FMI 2.0 has no way to say so",
+                     Fmi2Status.warning)
+        return ok, (self._output_vector if ok else None)
+
     def get_real(self, vrs: list[int]) -> list[float]:
         """Values of Real variables."""
         return self._get(vrs, "Real")

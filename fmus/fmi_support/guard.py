@@ -138,6 +138,8 @@ class GuardedSlave:
         self._output_vector: Any = None
         self._outputs_pending = False
         self._vector_vrs: list[int] | None = None  # value references read as the vector
+        # (input and output value references of _exchange_ready, its names and bounds)
+        self._exchange_plan: tuple[Any, Any, Any] | None = None
         self._end_requested = ""  # why the model asks the host to end the simulation
         self._values: dict[str, Any] = {}
         self._by_vr: dict[int, Declared] = {}
@@ -319,8 +321,49 @@ class GuardedSlave:
         result = self._guarded(current_time, self._do_step, current_time, step_size)
         return result is not None
 
-    def _do_step(self, t: float, dt: float) -> bool:
-        inputs = {name: self._values[name] for name in self._inputs}
+    def _exchange_ready(self, vin: list[int], values: list[float], t: float, dt: float,
+                        vout: list[int]) -> tuple[str, ...] | None:
+        """The input names when a host's per-step calls ``set_real(vin, values)``,
+        ``do_step(t, dt)`` and ``_output_array(vout)`` may be made as one
+        (:meth:`_exchange` of the adapter, issue 14): every input set, in port order, finite
+        and within bounds, the instance stepping at ``t`` with a step that
+        :meth:`_checked_step` takes, all the outputs read as the model's vector, no direct
+        feedthrough. None otherwise (the calls one by one then say what is wrong); nothing is
+        changed either way.
+        """
+        plan = self._exchange_plan
+        if plan is None or plan[0] is not vin or plan[1] is not vout:
+            plan = self._exchange_plan = (vin, vout, self._make_exchange_plan(vin, vout))
+        found = plan[2]
+        if (found is None or not FAST_ACCESS or not self._vector_step
+                or self._phase is not Phase.STEPPING or len(values) != len(found[0])):
+            return None
+        names, lows, highs = found
+        if not (math.isfinite(sum(values)) and all(map(operator.le, lows, values))
+                and all(map(operator.le, values, highs))):
+            return None
+        if not (math.isfinite(dt) and dt > 0.0 and math.isfinite(t)) or abs(
+                t - self._time) > _relative_time_tolerance(self._time):
+            return None
+        return names
+
+    def _make_exchange_plan(self, vin: list[int], vout: list[int]
+                            ) -> tuple[tuple[str, ...], tuple[float, ...],
+                                       tuple[float, ...]] | None:
+        """Names and bounds of :meth:`_exchange_ready`'s inputs, or None when ``vin`` and
+        ``vout`` are not every input and every output in port order (or there is feedthrough)."""
+        if self.FEEDTHROUGH:
+            return None
+        found = self._set_plan(vin)
+        outputs = self._get_plan(vout, "Real")
+        if (found is None or found[0] != tuple(self._inputs) or outputs is None
+                or outputs[0] != self._output_names):
+            return None
+        return found
+
+    def _do_step(self, t: float, dt: float, inputs: dict[str, float] | None = None) -> bool:
+        if inputs is None:
+            inputs = {name: self._values[name] for name in self._inputs}
         if FAST_ACCESS and self._vector_step:
             vector = self._step_values(t, dt, inputs)  # raises: the last outputs stay
             self._time = t + dt
