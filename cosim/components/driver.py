@@ -175,11 +175,28 @@ class DriverComponent(Component):
     def get_outputs(self) -> np.ndarray:
         """``speed_ref``, ``steer``, ``distance`` at the current time."""
         s = self._current_distance()
+        t, speed, steer = self._t, self.speed, self.steer
+        return np.array([speed.table(t if speed.over == "time" else s),
+                         steer.table(t if steer.over == "time" else s) if steer else 0.0, s])
 
-        def at(sched: Schedule) -> float:
-            return sched.table(self._t if sched.over == "time" else s)
-
-        return np.array([at(self.speed), at(self.steer) if self.steer else 0.0, s])
+    def exchange(self, t: float, h: float, inputs: np.ndarray) -> np.ndarray:
+        """:meth:`set_inputs`, :meth:`do_step` and :meth:`get_outputs` in one call (the same
+        values and errors; the inputs array is kept, not copied: the caller does not use it
+        again)."""
+        if inputs.size:
+            v = float(inputs[0])
+            if not math.isfinite(v):
+                self.set_inputs(inputs)  # raises, naming the input
+            self._u = inputs
+            if self._uses_x:
+                if self._x_start is None:
+                    self._x_start = v
+            else:
+                self._distance += v * h
+        else:
+            self._u = inputs
+        self._t = t + h
+        return self.get_outputs()
 
     def save_state(self) -> object:
         """Time, distance, inputs and x at start."""

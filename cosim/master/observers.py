@@ -228,6 +228,7 @@ class CsvWriter:
         self._in_block = 0
         self._formatted = 0  # rows formatted in this process
         self._helper_failed = False
+        self._direct = False  # record writes the row into the helper's block itself
 
     def start(self, labels: Sequence[str], units: Sequence[str], t0: float) -> None:
         """Create the file (and folder), write the header and the units side file."""
@@ -247,7 +248,7 @@ class CsvWriter:
         self._rows, self._text_rows, self._flushed = [], [], time.perf_counter()
         self._all_numeric = self._text.size == 0 and self._select.index is None
         self._helper, self._in_block, self._formatted = None, 0, 0
-        self._helper_failed = False
+        self._helper_failed = self._direct = False
         width = 1 + self._numeric.size
         self._block = np.empty((max(1, _BLOCK_BYTES // (8 * width)), width))
         self.strings_path.unlink(missing_ok=True)
@@ -306,9 +307,22 @@ class CsvWriter:
             self._helper = _RowHelper(self.path, self._block.shape[1])
         except OSError:
             self._helper, self._helper_failed = None, True
+        self._direct = (self._helper is not None and self._every == 1 and self._all_numeric
+                        and self._text_writer is None)
 
     def record(self, t: float, values: np.ndarray) -> None:
         """Record one row if it is due (written out within :data:`FLUSH_INTERVAL`)."""
+        if self._direct:  # every row, every value a number, the helper formats them:
+            i = self._in_block  # _write's path for this case, written out
+            block = self._block
+            block[i, 0] = t
+            block[i, 1:] = values
+            self._in_block = i = i + 1
+            self._last = None
+            self._count += 1
+            if i == block.shape[0] or time.perf_counter() - self._flushed >= FLUSH_INTERVAL:
+                self._flush()
+            return
         if self._count % self._every == 0:
             self._write(t, values)
             self._last = None
@@ -324,6 +338,7 @@ class CsvWriter:
             self._write(*self._last)
         self._flush(start_helper=False)
         helper, self._helper = self._helper, None
+        self._direct = False
         self._file.close()
         self._file = None
         if helper is not None:

@@ -107,3 +107,61 @@ def test_the_pass_is_cached_by_its_text_and_compiled_without_a_folder(tmp_path, 
         y, x_next = evaluate(0.0, x, u)
         assert list(y) == expected[0] and list(x_next) == expected[1]
     assert not list((tmp_path / "elsewhere").iterdir())
+
+
+@pytest.mark.parametrize("samples", [1, 2])
+def test_the_array_pass_follows_the_tuple_pass(samples: int) -> None:
+    """``exchange`` (advance, then outputs) and ``outputs_into`` (a master's refresh) over the
+    compiled pass's arrays against ``advance`` and ``outputs`` on the tuple pass, as a master
+    calls them: the same outputs and states bit for bit over 3000 macro steps of one and of
+    two samples, refreshed inputs equal to the step's half the time (the outputs' cache)."""
+    sys = load("m113")
+    fast = IOSystemStepper(sys, compiled=True)
+    tuples = IOSystemStepper(load("m113"), compiled=True)
+    assert fast.array_pass
+    rng = np.random.default_rng(11)
+    h = samples * float(sys.dt)
+    t = 0.0
+    for k in range(3000):
+        u = _drive(k, rng)
+        y = fast.exchange(t, h, u.copy())
+        assert y is not None
+        tuples.advance(t, h, u.copy())
+        assert y.tobytes() == tuples.outputs(t + h, u.copy()).tobytes()
+        t = t + h  # as the component keeps its time
+        r = u if k % 2 else u + rng.normal(0.0, 0.1, u.size)
+        y = fast.outputs_into(t, r.copy())
+        assert y is not None and y.tobytes() == tuples.outputs(t, r.copy()).tobytes()
+        if k % 250 == 0:
+            assert fast.state.tobytes() == tuples.state.tobytes()
+    assert fast.state.tobytes() == tuples.state.tobytes()
+
+
+def test_the_array_pass_declines_what_the_tuple_pass_refuses() -> None:
+    """A non-finite input, a step off the sample grid or another input type: None, nothing
+    changed, and the tuple pass then says what is wrong; a restored state is taken up."""
+    from powertrain.errors import StepperError
+
+    stepper = IOSystemStepper(load("m113"), compiled=True)
+    u = np.array([4.0, 5.0, 20.0, 21.0, 0.2])
+    assert stepper.exchange(0.0, 1e-3, u) is not None
+    x = stepper.state
+    bad = u.copy()
+    bad[1] = np.nan
+    assert stepper.exchange(1e-3, 1e-3, bad) is None
+    assert stepper.outputs_into(1e-3, bad) is None
+    assert stepper.exchange(1e-3, 1.5e-3, u) is None
+    assert stepper.exchange(1e-3, 1e-3, u.tolist()) is None
+    assert stepper.exchange(1e-3, 1e-3, u.astype(np.float32)) is None
+    assert stepper.state.tobytes() == x.tobytes()
+    with pytest.raises(StepperError, match="speed_ref"):
+        stepper.advance(1e-3, 1e-3, bad)
+    with pytest.raises(StepperError, match="multiple"):
+        stepper.advance(1e-3, 1.5e-3, u)
+    stepper.state = np.zeros_like(x)
+    other = IOSystemStepper(load("m113"), compiled=True)
+    other.state = np.zeros_like(x)
+    y = stepper.exchange(1e-3, 1e-3, u)
+    other.advance(1e-3, 1e-3, u)
+    assert y.tobytes() == other.outputs(2e-3, u).tobytes()
+    assert stepper.state.tobytes() == other.state.tobytes()
