@@ -334,27 +334,32 @@ class InterconnectSchedule:
 
     @property
     def buffer_size(self) -> int:
-        """Length of the buffer of :meth:`compile_numba_arrays`."""
-        return self.sys.nstates + self.sys.ninputs + self.kept_size + self.sys.noutputs
+        """Length of the buffers of :meth:`compile_numba_arrays`."""
+        return self.sys.nstates + self.sys.ninputs + self.kept_size + self.sys.noutputs + 1
 
     def compile_numba_arrays(self) -> tuple[Callable[..., Any], Callable[..., Any]] | None:
         """The compiled pass over arrays, for a host that steps it every macro step (issue 14):
         ``(advance_arrays, outputs_arrays)`` from the module of :meth:`compile_numba` (None
         where that is None).
 
-        Both work on one float64 buffer ``b`` of :attr:`buffer_size`: the state ``x``
-        (``nstates``), the input ``ku`` of the last outputs (``ninputs``), the block inputs
-        ``kept`` the state updates read from that pass (:attr:`kept_size`, flat, in the order
-        of ``outputs``' second result) and the outputs ``y`` (``noutputs``), in this order.
+        Both work on float64 buffers of :attr:`buffer_size`: the state ``x`` (``nstates``),
+        the input ``ku`` of the last outputs (``ninputs``), the block inputs ``kept`` the
+        state updates read from that pass (:attr:`kept_size`, flat, in the order of
+        ``outputs``' second result), the outputs ``y`` (``noutputs``) and a flag, in this
+        order.
         ``advance_arrays(k0, n, ts, t_out, hit, b, u)`` advances ``x`` over the samples
         ``k0 .. k0+n-1`` (period ``ts`` [s]) with the input ``u`` (a float64 array), the first
         sample by ``update`` from ``kept`` when ``hit`` and ``u`` equals ``ku`` (element by
         element, as a tuple compares), else by ``evaluate``; then writes the outputs at
-        ``t_out`` into ``y``, their ``kept`` and ``ku = u``. ``outputs_arrays(t, hit, b, u)``
-        writes the outputs at ``x`` and ``u`` the same way, or leaves the buffer as it is when
-        ``hit`` and ``u`` equals ``ku``. Each returns the sum of the inputs, outputs (and the
-        new state), finite when every value is, and writes nothing when it is not. The same
-        block calls on the same values as the tuple pass, so the same results bit for bit.
+        ``t_out`` into ``y``, their ``kept`` and ``ku = u``. ``outputs_arrays(t, hit, b, u,
+        s)`` writes the outputs at ``x`` and ``u`` the same way, or leaves ``b`` as it is when
+        ``hit`` and ``u`` equals ``ku``; then it writes into ``s`` the buffer the next sample
+        gives if its input is ``ku`` (the state by ``update`` from ``kept``, the outputs at it
+        with ``ku``), with the flag 1 (0: not finite, nothing else written). Each returns the
+        sum of the inputs, outputs (and the new state), finite when every value is, and
+        writes nothing into ``b`` when it is not. The same block calls on the same values as
+        the tuple pass, so the same results bit for bit (the compiled twins take no time: the
+        time arguments are the tuple pass's).
         """
         if self.compile_numba() is None:
             return None
@@ -505,15 +510,27 @@ class InterconnectSchedule:
             *[f"        {ln}" for ln in state + outs],
             "    return total",
             "",
-            "def outputs_arrays(t, hit, b, u):",
+            "def outputs_arrays(t, hit, b, u, s):",
             f"    if hit{same_u}:",
-            f"        return {total(('u', n_u, 0), ('b', n_y, o_y))}",
-            "    ut = " + items("u", n_u),
-            "    xt = " + items("b", n_x),
-            "    yt, kt = outputs(t, xt, ut)",
-            f"    total = {total(('ut', n_u, 0), ('yt', n_y, 0))}",
-            "    if math.isfinite(total):",
-            *[f"        {ln}" for ln in outs],
+            f"        total = {total(('u', n_u, 0), ('b', n_y, o_y))}",
+            "    else:",
+            "        ut = " + items("u", n_u),
+            "        xt = " + items("b", n_x),
+            "        yt, kt = outputs(t, xt, ut)",
+            f"        total = {total(('ut', n_u, 0), ('yt', n_y, 0))}",
+            "        if math.isfinite(total):",
+            *[f"            {ln}" for ln in outs],
+            f"    s[{o_y + n_y}] = 0.0",
+            "    if math.isfinite(total):  # the next sample from here, if its input is ku",
+            "        xt = " + items("b", n_x),
+            "        ut = " + items("b", n_u, o_ku),
+            f"        xt = update(t, xt, {kept})",
+            "        yt, kt = outputs(t, xt, ut)",
+            f"        spec = {total(('xt', n_x, 0), ('yt', n_y, 0))}",
+            "        if math.isfinite(spec):",
+            *[f"            {ln.replace('b[', 's[').replace('= u[', '= ut[')}"
+              for ln in state + outs],
+            f"            s[{o_y + n_y}] = 1.0",
             "    return total",
         ]
 

@@ -140,10 +140,18 @@ class IOSystemStepper:
         self._arrays = None
         if self.compiled:
             self._arrays = self._schedule.compile_numba_arrays()
-        if self._arrays is not None:  # [x, u of the last outputs, their kept, y]
-            self._buffer = np.zeros(self._schedule.buffer_size)
-            self._xa = self._buffer[: self._nx]
-            self._y = self._buffer[self._buffer.size - len(self.output_names):]
+        if self._arrays is not None:  # [x, u of the last outputs, their kept, y, flag]
+            n_y = len(self.output_names)
+            o_y = self._schedule.buffer_size - 1 - n_y
+            self._views = []
+            for _ in range(2):  # the current buffer, and the next sample's (speculative)
+                b = np.zeros(self._schedule.buffer_size)
+                self._views.append((b, b[: self._nx], b[self._nx: self._nx + self._nu],
+                                    b[o_y: o_y + n_y]))
+            self._buffer, self._xa, self._ku, self._y = self._views[0]
+            self._spare = self._views[1][0]
+        # the inputs (as bytes) the spare buffer's sample was computed for, when it holds one
+        self._spec_u: bytes | None = None
         self._grid: tuple[float, int] | None = None  # a host step checked, its samples
         self._u_shape = (self._nu,)
         self._array_valid = False  # _xa equals _x
@@ -166,7 +174,7 @@ class IOSystemStepper:
         self._x = tuple(x.tolist())
         self._cache = None
         self._array_valid = self._array_ahead = False
-        self._kept_t = None
+        self._kept_t = self._spec_u = None
 
     def _sync_tuple(self) -> None:
         """The state tuple brought up to the array after the array pass stepped it."""
@@ -261,7 +269,7 @@ class IOSystemStepper:
         if self._nx == 0:
             return
         self._array_valid = False  # the tuple moves on; the array pass starts from it
-        self._kept_t = None
+        self._kept_t = self._spec_u = None
         if self.sample_period > 0:
             self._advance_discrete(t, dt, uu)
         else:
@@ -278,12 +286,6 @@ class IOSystemStepper:
         """Whether :meth:`exchange` and :meth:`outputs_into` can serve (the compiled pass of a
         discrete-time interconnection of built-in blocks)."""
         return self._arrays is not None
-
-    def _usable(self, u: Any) -> bool:
-        """Whether ``u`` is what the array pass reads: a contiguous float64 vector of the
-        inputs (anything else, and it does not serve)."""
-        return (u.__class__ is _NDARRAY and u.dtype is _FLOAT64 and u.shape == self._u_shape
-                and u.flags.c_contiguous)
 
     def exchange(self, t: float, dt: float, u: Any) -> np.ndarray | None:
         """:meth:`advance` from ``t`` by ``dt`` with ``u``, then :meth:`outputs` at ``t + dt``
@@ -307,7 +309,8 @@ class IOSystemStepper:
             finite): then call :meth:`advance` and :meth:`outputs`, which say what is wrong.
         """
         arrays = self._arrays
-        if arrays is None or not self._usable(u):
+        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
+                                  and u.shape == self._u_shape and u.flags.c_contiguous):
             return None
         ts = self.sample_period
         grid = self._grid
@@ -321,13 +324,25 @@ class IOSystemStepper:
         k0 = round(t / ts)
         if abs(k0 * ts - t) > GRID_TOLERANCE * max(abs(t), ts):
             return None
+        t_k = k0 * ts
+        t_out = t + dt
+        spec, self._spec_u = self._spec_u, None
+        if (spec is not None and grid[1] == 1 and self._kept_t == t_k
+                and u.tobytes() == spec):
+            # the sample the last outputs_into computed for this very input: its buffer is
+            # the state and the outputs (the update from the cached pass, as below)
+            current, self._views = self._views[1], self._views[::-1]
+            self._buffer, self._xa, self._ku, self._y = current
+            self._spare = self._views[1][0]
+            self._array_ahead = True
+            self._cache = None
+            self._kept_t = t_out
+            return self._y
         if not self._array_valid:
             self._sync_tuple()
             self._xa[:] = self._x
             self._array_valid = True
         # advance: the first sample from the cached outputs' pass when at the same (t, u)
-        t_k = k0 * ts
-        t_out = t + dt
         total = arrays[0](k0, grid[1], ts, t_out, self._kept_t == t_k, self._buffer, u)
         if not math.isfinite(total):  # nothing was written
             return None
@@ -347,16 +362,21 @@ class IOSystemStepper:
             the array pass does not serve: then call :meth:`outputs`.
         """
         arrays = self._arrays
-        if arrays is None or not self._usable(u):
+        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
+                                  and u.shape == self._u_shape and u.flags.c_contiguous):
             return None
         if not self._array_valid:
             self._sync_tuple()
             self._xa[:] = self._x
             self._array_valid = True
-        total = arrays[1](t, self._kept_t == t, self._buffer, u)
+        self._spec_u = None
+        spare = self._spare
+        total = arrays[1](t, self._kept_t == t, self._buffer, u, spare)
         if not math.isfinite(total):  # nothing was written
             return None
         self._kept_t = t
+        if spare[-1] == 1.0:  # the next sample, if its input is this one bit for bit
+            self._spec_u = self._ku.tobytes()
         return self._y
 
     def _advance_discrete(self, t: float, dt: float, uu: tuple[float, ...]) -> None:

@@ -498,11 +498,12 @@ class LastValues:
         """Keep this point."""
         self.t, self.values = t, values.copy()
         now = time.perf_counter()
-        if self.count < 2:
-            self.wall.append(now)
-            self.times.append(t)
+        wall = self.wall
+        if len(wall) == 3:  # the last step's entry, replaced in place
+            wall[2], self.times[2] = now, t
         else:
-            self.wall[2:], self.times[2:] = [now], [t]
+            wall.append(now)
+            self.times.append(t)
         self.count += 1
 
     def first_step_wall_time(self) -> float:

@@ -27,20 +27,23 @@ _NO_PLOTS = ["plots.enabled=false", "plots.replay=false", "plots.animation=false
              "plots.fft.enabled=false"]
 
 
-def _set_fast_access(on: bool) -> None:
+def _set_fast_access(on: bool, one_call: bool | None = None) -> None:
     import sys
 
     from cosim.components import iosystem
+    from cosim.master import algorithms
 
     fmu_module.FAST_ACCESS = on
     iosystem.COMPILED_PASS = on  # the power train's compiled pass, or its Python pass
+    # one call per component and macro step (exchange), or set_inputs/do_step/get_outputs
+    algorithms.ONE_CALL = on if one_call is None else one_call
     for name, module in list(sys.modules.items()):  # the FMU's own copy of the guard too
         if name.endswith("fmi_support.guard"):
             module.FAST_ACCESS = on  # type: ignore[attr-defined]
 
 
 def _run(scenario_file: str, out: Path, in_process: bool, stop: float,
-         fast: bool = True) -> FmuComponent:
+         fast: bool = True, one_call: bool | None = None) -> FmuComponent:
     made: list[FmuComponent] = []
 
     def vehicle(scenario, out_dir):
@@ -51,7 +54,7 @@ def _run(scenario_file: str, out: Path, in_process: bool, stop: float,
     scenario = load_scenario(SCENARIOS / scenario_file,
                              overrides=[f"master.stop_time={stop}", *_NO_PLOTS])
     fmu_module.IN_PROCESS = in_process
-    _set_fast_access(fast)
+    _set_fast_access(fast, one_call)
     try:
         summary = run_module.run(scenario, out, progress=False, vehicle_factory=vehicle)
     finally:
@@ -81,6 +84,17 @@ def test_in_process_results_file_equals_the_standard_path(tmp_path, scenario_fil
             tmp_path / "standard" / name).read_bytes()
 
 
+def test_one_call_per_step_results_file_equals_three_calls(tmp_path):
+    """Every fast path on, the master calling each component once a macro step
+    (``Component.exchange``: the vehicle slave's step in one call in process, the power
+    train's compiled pass over arrays) against the same with set_inputs, do_step and
+    get_outputs: the same results file, byte for byte."""
+    _run("ditch_superelement.toml", tmp_path / "one", True, 0.3)
+    _run("ditch_superelement.toml", tmp_path / "three", True, 0.3, one_call=False)
+    a = (tmp_path / "one" / "results.csv").read_bytes()
+    assert a.count(b"\n") == 302 and a == (tmp_path / "three" / "results.csv").read_bytes()
+
+
 @pytest.fixture(scope="module")
 def powertrain_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from cosim.export.powertrain_fmu import build_powertrain_fmu
@@ -88,7 +102,7 @@ def powertrain_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return build_powertrain_fmu("m113", tmp_path_factory.mktemp("pt"))
 
 
-def _failing_step(path: Path, in_process: bool) -> tuple[str, list]:
+def _failing_step(path: Path, in_process: bool, one_call: bool = False) -> tuple[str, list]:
     from cosim.sprocket import vehicle_sprocket_radius
 
     fmu_module.IN_PROCESS = in_process
@@ -98,13 +112,20 @@ def _failing_step(path: Path, in_process: bool) -> tuple[str, list]:
         component.initialise(0.0)
         assert component.in_process is in_process
         u = np.array([float(p.start or 0.0) for p in component.inputs])
-        component.set_inputs(u)
-        component.do_step(0.0, 0.01)
-        y = component.get_outputs()
+        if one_call:  # the three calls in one, in process the slave's own
+            assert (component._one_call is not None) is in_process
+            y = component.exchange(0.0, 0.01, u.copy())
+        else:
+            component.set_inputs(u)
+            component.do_step(0.0, 0.01)
+            y = component.get_outputs()
         assert np.all(np.isfinite(y))
         u[0] = math.inf  # refused by the slave's input check: an error logged, fmi2Error
         with pytest.raises(StepError) as info:
-            component.set_inputs(u)
+            if one_call:
+                component.exchange(0.01, 0.01, u)
+            else:
+                component.set_inputs(u)
         return str(info.value), [m for m in component.messages if m[0] != "ok"]
     finally:
         component.terminate()
@@ -116,6 +137,9 @@ def test_in_process_errors_equal_the_standard_path(powertrain_fmu) -> None:
     standard = _failing_step(powertrain_fmu, False)
     assert "inputs must be finite" in fast[0]
     assert fast == standard
+    # the step's calls made as one (FmuComponent.exchange), in process and through the library
+    assert _failing_step(powertrain_fmu, True, one_call=True) == standard
+    assert _failing_step(powertrain_fmu, False, one_call=True) == standard
 
 
 def test_fmus_not_built_here_keep_the_shared_library(c_fmus, tmp_path) -> None:

@@ -114,15 +114,20 @@ def test_the_array_pass_follows_the_tuple_pass(samples: int) -> None:
     """``exchange`` (advance, then outputs) and ``outputs_into`` (a master's refresh) over the
     compiled pass's arrays against ``advance`` and ``outputs`` on the tuple pass, as a master
     calls them: the same outputs and states bit for bit over 3000 macro steps of one and of
-    two samples, refreshed inputs equal to the step's half the time (the outputs' cache)."""
+    two samples, refreshed inputs equal to the step's half the time (the outputs' cache, and
+    the next sample computed ahead by the refresh)."""
     sys = load("m113")
     fast = IOSystemStepper(sys, compiled=True)
     tuples = IOSystemStepper(load("m113"), compiled=True)
     assert fast.array_pass
+    calls: list[int] = []
+    advance, outputs = fast._arrays
+    fast._arrays = (lambda *a: calls.append(1) or advance(*a), outputs)
     rng = np.random.default_rng(11)
-    h = samples * float(sys.dt)
-    t = 0.0
+    tick = samples * float(sys.dt)
     for k in range(3000):
+        t = k * tick  # a master's clock, and the step to the next point
+        h = (k + 1) * tick - t
         u = _drive(k, rng)
         y = fast.exchange(t, h, u.copy())
         assert y is not None
@@ -135,6 +140,9 @@ def test_the_array_pass_follows_the_tuple_pass(samples: int) -> None:
         if k % 250 == 0:
             assert fast.state.tobytes() == tuples.state.tobytes()
     assert fast.state.tobytes() == tuples.state.tobytes()
+    # one sample a step: the step after a refresh with its very input is the sample the
+    # refresh computed ahead (no second compiled call); never with two samples a step
+    assert (0 < len(calls) < 2500) if samples == 1 else len(calls) == 3000
 
 
 def test_the_array_pass_declines_what_the_tuple_pass_refuses() -> None:
