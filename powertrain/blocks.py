@@ -10,6 +10,7 @@ and the fast path.
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -80,6 +81,13 @@ def block(
 C_TWO = 0
 
 
+def square(v: float, c) -> float:
+    """``v ** 2`` as Python computes it (the C library's pow), with the exponent read from the
+    constants ``c`` so that a compiler cannot turn it into ``v * v`` (which differs in the
+    last bit for 0.08 % of values)."""
+    return math.pow(v, c[C_TWO])
+
+
 @dataclass(frozen=True)
 class Kernel:
     """A block's compiled twin (:mod:`powertrain.kernels`, imported only when used).
@@ -119,9 +127,23 @@ def consts(*values: float | Sequence[float]) -> np.ndarray:
 
 
 def table_consts(table) -> list[float]:
-    """A :class:`powertrain.blocks.Table` packed for :func:`table`: its length, abscissae,
+    """A :class:`powertrain.blocks.Table` packed for :func:`table_at`: its length, abscissae,
     ordinates and slopes."""
     return [float(len(table.x)), *table.x, *table.y, *table._slopes]
+
+
+def table_at(c, o: int, v: float) -> float:
+    """The table packed at ``c[o:]`` (:func:`table_consts`) at ``v``: linear between its
+    points, constant beyond its ends. ``c`` is a tuple of floats in the Python pass and the
+    same numbers as an array in the compiled one (:mod:`powertrain.kernels`)."""
+    n = int(c[o])
+    xs, ys = o + 1, o + 1 + n
+    if v <= c[xs]:
+        return c[ys]
+    if v >= c[xs + n - 1]:
+        return c[ys + n - 1]
+    i = bisect_right(c, v, xs, xs + n) - 1 - xs
+    return c[ys + i] + c[ys + n + i] * (v - c[xs + i])
 
 
 class Table:
@@ -135,7 +157,7 @@ class Table:
         Ordinates, same length.
     """
 
-    __slots__ = ("_slopes", "x", "y")
+    __slots__ = ("_slopes", "packed", "x", "y")
 
     def __init__(self, x: Sequence[float], y: Sequence[float]) -> None:
         self.x = tuple(float(v) for v in x)
@@ -146,16 +168,11 @@ class Table:
             raise ValueError("table abscissa must be strictly increasing")
         self._slopes = tuple((y1 - y0) / (x1 - x0) for x0, x1, y0, y1 in
                              zip(self.x, self.x[1:], self.y, self.y[1:], strict=False))
+        self.packed = tuple(table_consts(self))
 
     def __call__(self, v: float) -> float:
         """Interpolated value at ``v``."""
-        x = self.x
-        if v <= x[0]:
-            return self.y[0]
-        if v >= x[-1]:
-            return self.y[-1]
-        i = bisect_right(x, v) - 1
-        return self.y[i] + self._slopes[i] * (v - x[i])
+        return table_at(self.packed, 0, v)
 
     def slope(self, v: float) -> float:
         """dy/dx at ``v`` (0 beyond the ends)."""

@@ -18,12 +18,13 @@ engagement is taken by the clutch.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import control as ct
+import numpy as np
 
-from .blocks import Kernel, Table, block, consts, table_consts
+from .blocks import Kernel, Table, block, consts, pmax, square, table_at, table_consts
 from .data import RPM, DataFile
 from .engine import EngineMap
 
@@ -53,6 +54,18 @@ class ConverterMap:
     engage_ratio: float
     engage_speed: float
     release_speed: float
+    _packed: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # as Python floats for :meth:`torques`, which reads no inertia and no step
+        object.__setattr__(self, "_packed", tuple(self.constants(0.0, 0.0).tolist()))
+
+    def constants(self, inertia: float, dt: float) -> np.ndarray:
+        """The map, with the engine inertia [kg·m²] and the sample period [s], as the
+        constants the converter's law reads (:func:`converter_torques`)."""
+        return consts(inertia, dt, self.engage_ratio, self.engage_speed, self.release_speed,
+                      OVERRUN_BLEND, _W_MIN, table_consts(self.capacity),
+                      table_consts(self.torque_ratio))
 
     @classmethod
     def load(cls, path: str | Path = "torque_converter.toml") -> ConverterMap:
@@ -76,27 +89,7 @@ class ConverterMap:
 
     def torques(self, w_pump: float, w_turbine: float) -> tuple[float, float, float]:
         """Pump torque, turbine torque [N·m] and torque ratio [-] in converter mode."""
-        if w_pump < _W_MIN:
-            return 0.0, 0.0, self.torque_ratio(0.0)
-        nu = w_turbine / w_pump
-        if nu < 0.0:  # turbine turned backwards (vehicle rolling back in a forward gear)
-            nu = 0.0
-        if nu <= 1.0 - OVERRUN_BLEND:
-            tp = (w_pump / self.capacity(nu)) ** 2
-            tr = self.torque_ratio(nu)
-            return tp, tr * tp, tr
-        if nu >= 1.0 + OVERRUN_BLEND:
-            tp = -((w_turbine / self.capacity(1.0 / nu)) ** 2)
-            return tp, tp, 1.0
-        # blend across ν = 1 between the two ends of the band
-        a, b = 1.0 - OVERRUN_BLEND, 1.0 + OVERRUN_BLEND
-        tpa = (w_pump / self.capacity(a)) ** 2
-        tpb = -((w_pump * b / self.capacity(1.0 / b)) ** 2)
-        s = (nu - a) / (b - a)
-        tra = self.torque_ratio(a)
-        tp = (1 - s) * tpa + s * tpb
-        tt = (1 - s) * tra * tpa + s * tpb
-        return tp, tt, (1 - s) * tra + s
+        return converter_torques(self._packed, w_pump, w_turbine)
 
 
 def converter_block(cmap: ConverterMap, emap: EngineMap, dt: float,
@@ -115,48 +108,21 @@ def converter_block(cmap: ConverterMap, emap: EngineMap, dt: float,
     Before, a moving start engaged with the engine at idle and the converter, driven
     backwards, gave one sample of −2.3 kN·m at each sprocket.
     """
-    inertia = emap.inertia
+    c = cmap.constants(emap.inertia, dt)
+    c_py = tuple(c.tolist())  # Python floats for the Python pass, the array for the compiled
     memo = [math.nan, math.nan, (0.0, 0.0, 0.0)]  # (ω_e, ω_t) -> torques: out runs 2-3×
 
-    def torques(w_e: float, w_t: float) -> tuple[float, float, float]:
-        if w_e != memo[0] or w_t != memo[1]:
-            memo[:] = (w_e, w_t, cmap.torques(w_e, w_t))
+    def torques(x, u) -> tuple[float, float, float]:  # :func:`torques_now`, kept
+        w_e, w_t = start_speed(x, u, c_py)[0], u[2]
+        if w_e != memo[0] or w_t != memo[1]:  # the same speeds, the same torques
+            memo[:] = (w_e, w_t, converter_torques(c_py, w_e, w_t))
         return memo[2]
 
-    def start_speed(x, u) -> tuple[float, bool]:
-        """Engine speed and lock-up the state means: at the start, those of the driveline."""
-        if x[1] < -0.5 and u[3] > 0.5:
-            return max(x[0], u[2]), u[2] >= cmap.engage_speed
-        return x[0], x[1] > 0.5
-
     def out(t, x, u, p):
-        w_e, locked = start_speed(x, u)
-        t_eng, t_max, w_t, engaged = u[0], u[1], u[2], u[3] > 0.5
-        if locked and engaged:
-            return (w_t, t_eng, 1.0, 1.0, t_eng * w_t, t_max)
-        if not engaged:
-            return (w_e, 0.0, cmap.torque_ratio(0.0), 0.0, 0.0, 0.0)
-        tp, tt, tr = torques(w_e, w_t)
-        return (w_e, tt, tr, 0.0, tp * w_e, max(tt, 0.0))
+        return converter_output(x, u, c_py, torques(x, u))
 
     def upd(t, x, u, p):
-        w_e, locked = start_speed(x, u)
-        t_eng, w_t, engaged = u[0], u[2], u[3] > 0.5
-        if x[1] < -0.5 and not engaged:  # still waiting for the first gear
-            w_next = w_e + dt * t_eng / inertia
-            return (max(w_next, 0.0), -1.0)
-        if locked and engaged:
-            still = w_t >= cmap.release_speed
-            return (w_t, 1.0 if still else 0.0)
-        tp = torques(w_e, w_t)[0] if engaged else 0.0
-        # linearly implicit in the pump load: dT_p/dω_e by a one-sided difference
-        dw = max(1e-3 * w_e, 1e-3)
-        dtp = ((cmap.torques(w_e + dw, w_t)[0] - tp) / dw) if engaged else 0.0
-        w_next = w_e + dt * (t_eng - tp) / (inertia + dt * max(dtp, 0.0))
-        w_next = max(w_next, 0.0)
-        engage = (engaged and w_t >= cmap.engage_speed
-                  and w_t >= cmap.engage_ratio * max(w_next, _W_MIN))
-        return (w_t, 1.0) if engage else (w_next, 0.0)
+        return converter_update(x, u, c_py, torques(x, u))
 
     ins = ("engine_torque", "torque_max", "turbine_speed", "engaged")
     return block(name, ins, ("engine_speed", "turbine_torque", "torque_ratio", "locked",
@@ -166,7 +132,98 @@ def converter_block(cmap: ConverterMap, emap: EngineMap, dt: float,
                  feedthrough={"engine_speed": ("turbine_speed", "engaged"),
                               "turbine_torque": ins, "torque_ratio": ("turbine_speed", "engaged"),
                               "shaft_power": ins, "turbine_torque_limit": ins},
-                 kernel=Kernel("converter_out", "converter_upd", consts(
-                     inertia, dt, cmap.engage_ratio, cmap.engage_speed, cmap.release_speed,
-                     OVERRUN_BLEND, _W_MIN, table_consts(cmap.capacity),
-                     table_consts(cmap.torque_ratio))))
+                 kernel=Kernel("converter_out", "converter_upd", c))
+
+
+# The law, written once: over the state x, the inputs u and the constants c of
+# ConverterMap.constants (a tuple of floats in the Python pass, the same numbers as an array in
+# the compiled one, powertrain.kernels): inertia, dt, engage ratio, engage speed, release
+# speed, overrun blend, w_min, then the capacity and the torque-ratio table. ``tq`` is
+# torques_now(x, u, c), given by the caller (the Python pass keeps its last answer: out runs
+# 2-3 times a sample).
+CONVERTER_TABLES = 8
+"""Index in the constants of the capacity table."""
+
+
+def _torque_ratio_table(c) -> int:
+    return CONVERTER_TABLES + 3 * int(c[CONVERTER_TABLES])
+
+
+def converter_torques(c, w_pump: float, w_turbine: float) -> tuple[float, float, float]:
+    """Pump torque, turbine torque [N·m] and torque ratio [-] in converter mode, at pump
+    and turbine speeds [rad/s]."""
+    o_cap, o_tr = CONVERTER_TABLES, _torque_ratio_table(c)
+    blend = c[6]
+    if w_pump < c[7]:
+        return 0.0, 0.0, table_at(c, o_tr, 0.0)
+    nu = w_turbine / w_pump
+    if nu < 0.0:  # turbine turned backwards (vehicle rolling back in a forward gear)
+        nu = 0.0
+    if nu <= 1.0 - blend:
+        tp = square(w_pump / table_at(c, o_cap, nu), c)
+        tr = table_at(c, o_tr, nu)
+        return tp, tr * tp, tr
+    if nu >= 1.0 + blend:
+        tp = -(square(w_turbine / table_at(c, o_cap, 1.0 / nu), c))
+        return tp, tp, 1.0
+    # blend across ν = 1 between the two ends of the band
+    a, b = 1.0 - blend, 1.0 + blend
+    tpa = square(w_pump / table_at(c, o_cap, a), c)
+    tpb = -(square(w_pump * b / table_at(c, o_cap, 1.0 / b), c))
+    s = (nu - a) / (b - a)
+    tra = table_at(c, o_tr, a)
+    tp = (1 - s) * tpa + s * tpb
+    tt = (1 - s) * tra * tpa + s * tpb
+    return tp, tt, (1 - s) * tra + s
+
+
+def start_speed(x, u, c) -> tuple[float, bool]:
+    """Engine speed [rad/s] and lock-up the state means: at the start, those of the
+    driveline."""
+    if x[1] < -0.5 and u[3] > 0.5:
+        return pmax(x[0], u[2]), u[2] >= c[4]
+    return x[0], x[1] > 0.5
+
+
+def torques_now(x, u, c) -> tuple[float, float, float]:
+    """:func:`converter_torques` at the engine speed of the state (:func:`start_speed`) and
+    the turbine speed of the inputs, when the converter carries the torque (engaged, not
+    locked up); zeros otherwise, which the law does not read."""
+    w_e, locked = start_speed(x, u, c)
+    if u[3] > 0.5 and not locked:
+        return converter_torques(c, w_e, u[2])
+    return (0.0, 0.0, 0.0)
+
+
+def converter_output(x, u, c, tq) -> tuple[float, float, float, float, float, float]:
+    """The outputs of :func:`converter_block`."""
+    w_e, locked = start_speed(x, u, c)
+    t_eng, t_max, w_t, engaged = u[0], u[1], u[2], u[3] > 0.5
+    if locked and engaged:
+        return (w_t, t_eng, 1.0, 1.0, t_eng * w_t, t_max)
+    if not engaged:
+        return (w_e, 0.0, table_at(c, _torque_ratio_table(c), 0.0), 0.0, 0.0, 0.0)
+    tp, tt, tr = tq
+    return (w_e, tt, tr, 0.0, tp * w_e, pmax(tt, 0.0))
+
+
+def converter_update(x, u, c, tq) -> tuple[float, float]:
+    """The next state of :func:`converter_block`: engine speed [rad/s] and lock-up."""
+    inertia, dt = c[1], c[2]
+    w_e, locked = start_speed(x, u, c)
+    t_eng, w_t, engaged = u[0], u[2], u[3] > 0.5
+    if x[1] < -0.5 and not engaged:  # still waiting for the first gear
+        w_next = w_e + dt * t_eng / inertia
+        return (pmax(w_next, 0.0), -1.0)
+    if locked and engaged:
+        still = w_t >= c[5]
+        return (w_t, 1.0 if still else 0.0)
+    tp = tq[0] if engaged else 0.0
+    # linearly implicit in the pump load: dT_p/dω_e by a one-sided difference
+    dw = pmax(1e-3 * w_e, 1e-3)
+    dtp = ((converter_torques(c, w_e + dw, w_t)[0] - tp) / dw) if engaged else 0.0
+    w_next = w_e + dt * (t_eng - tp) / (inertia + dt * pmax(dtp, 0.0))
+    w_next = pmax(w_next, 0.0)
+    engage = (engaged and w_t >= c[4]
+              and w_t >= c[3] * pmax(w_next, c[7]))
+    return (w_t, 1.0) if engage else (w_next, 0.0)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import Kernel, block, consts
+from .blocks import Kernel, block, consts, pmax
 
 
 def rigid_coupling_block(dt: float, name: str = "coupling") -> ct.NonlinearIOSystem:
@@ -23,10 +23,7 @@ def rigid_coupling_block(dt: float, name: str = "coupling") -> ct.NonlinearIOSys
     """
 
     def out(t, x, u, p):
-        t_eng, t_max, w, engaged = u[0], u[1], max(u[2], 0.0), u[3] > 0.5
-        if not engaged:
-            return (w, 0.0, 1.0, 0.0, 0.0)
-        return (w, t_eng, 1.0, t_eng * w, t_max)
+        return coupling_output(x, u, ())
 
     ins = ("engine_torque", "torque_max", "turbine_speed", "engaged")
     return block(name, ins, ("engine_speed", "turbine_torque", "torque_ratio", "shaft_power",
@@ -35,3 +32,13 @@ def rigid_coupling_block(dt: float, name: str = "coupling") -> ct.NonlinearIOSys
                                           "turbine_torque": ins, "torque_ratio": (),
                                           "shaft_power": ins, "turbine_torque_limit": ins},
                  kernel=Kernel("coupling_out", None, consts()))
+
+
+def coupling_output(x, u, c) -> tuple[float, float, float, float, float]:
+    """The outputs of :func:`rigid_coupling_block` from its inputs ``u`` (no state, no
+    constants): the law written once, also compiled as is for the compiled pass
+    (:mod:`powertrain.kernels`)."""
+    t_eng, t_max, w, engaged = u[0], u[1], pmax(u[2], 0.0), u[3] > 0.5
+    if not engaged:
+        return (w, 0.0, 1.0, 0.0, 0.0)
+    return (w, t_eng, 1.0, t_eng * w, t_max)

@@ -43,17 +43,17 @@ def cruise_block(dt: float, kp: float, ki: float = 0.0, tracking_time: float = m
     k_p, k_i = f"{name}_kp", f"{name}_ki"
     if ki == 0.0:
         return block(name, ("speed", "speed_ref"), ("torque_request",),
-                     lambda t, x, u, p: (p[k_p] * (u[1] - u[0]),), dt=dt,
+                     lambda t, x, u, p: (proportional(p[k_p], u[0], u[1]),), dt=dt,
                      feedthrough={"torque_request": ("speed", "speed_ref")},
                      params={k_p: kp}, parameter_bounds={k_p: (0.0, math.inf)},
                      kernel=Kernel("cruise_p_out", None,
                                    lambda p: consts(p[k_p], 0.0, dt, tracking_time)))
 
     def out(t, x, u, p):
-        return (p[k_p] * (u[1] - u[0]) + x[0],)
+        return (proportional(p[k_p], u[0], u[1]) + x[0],)
 
     def upd(t, x, u, p):
-        return (x[0] + dt * (p[k_i] * (u[1] - u[0]) + u[2] / tracking_time),)
+        return (cruise_integral(p[k_i], dt, tracking_time, u[0], u[1], u[2], x[0]),)
 
     return block(name, ("speed", "speed_ref", "saturation"), ("torque_request",), out,
                  updfcn=upd, states=("integral",), initial_state=(0.0,), dt=dt,
@@ -62,3 +62,18 @@ def cruise_block(dt: float, kp: float, ki: float = 0.0, tracking_time: float = m
                  parameter_bounds={k_p: (0.0, math.inf), k_i: (0.0, math.inf)},
                  kernel=Kernel("cruise_pi_out", "cruise_pi_upd",
                                lambda p: consts(p[k_p], p[k_i], dt, tracking_time)))
+
+
+# The law, written once (also compiled as is for the compiled pass, powertrain.kernels).
+
+def proportional(kp: float, v: float, v_ref: float) -> float:
+    """The proportional torque request [N·m]: ``kp`` [N·m/(m/s)] times the speed error
+    ``v_ref - v`` [m/s] (the PI adds its integral)."""
+    return kp * (v_ref - v)
+
+
+def cruise_integral(ki: float, dt: float, tracking_time: float, v: float, v_ref: float,
+                    saturation: float, integral: float) -> float:
+    """The PI integral [N·m] one sample ``dt`` [s] on: driven by ``ki`` [N·m/m] times the
+    speed error [m/s] and by the saturation [N·m] over the tracking time [s]."""
+    return integral + dt * (ki * (v_ref - v) + saturation / tracking_time)

@@ -11,13 +11,14 @@ converter (own inertia) or from the gears (inertia lumped into the sprocket, as 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
 
 import control as ct
+import numpy as np
 
-from .blocks import Kernel, Table, block, clip, consts, table_consts
+from .blocks import Kernel, Table, block, clip, consts, pmax, pmin, table_at, table_consts
 from .data import RPM, DataFile
 
 
@@ -79,6 +80,19 @@ class EngineMap:
     inertia: float
     indicated_efficiency: float
     lower_heating_value: float
+    _packed: dict[bool, tuple[float, ...]] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        # the constants as Python floats, with and without the idle governor
+        object.__setattr__(self, "_packed", {flag: tuple(self.constants(flag).tolist())
+                                             for flag in (True, False)})
+
+    def constants(self, idle_governor: bool = True) -> np.ndarray:
+        """The map as the constants the engine's law reads (:func:`speed_point`)."""
+        return consts(self.idle_speed, self.idle_band, self.rated_speed, self.high_idle_speed,
+                      self.indicated_efficiency, self.lower_heating_value,
+                      1.0 if idle_governor else 0.0, table_consts(self.full_load),
+                      table_consts(self.friction))
 
     @classmethod
     def load(cls, path: str | Path = "engine_6v53.toml") -> EngineMap:
@@ -114,12 +128,7 @@ class EngineMap:
 
         ``idle_governor`` False: no idle governor (an engine lumped into the sprocket).
         """
-        hi = clip((self.high_idle_speed - speed) / (self.high_idle_speed - self.rated_speed),
-                  0.0, 1.0)
-        lo = (min(clip((self.idle_speed - speed) / self.idle_band, 0.0, 1.0), hi)
-              if idle_governor else 0.0)
-        friction = self.friction(speed)
-        return SpeedPoint(lo, hi, friction, self.full_load(speed) - friction)
+        return SpeedPoint(*speed_point(self._packed[idle_governor], speed))
 
     def fuel_bounds(self, speed: float, idle_governor: bool = True) -> tuple[float, float]:
         """Smallest and largest fuel fraction the governors allow at ``speed`` [rad/s]."""
@@ -133,11 +142,7 @@ class EngineMap:
 
     def fuel_rate(self, speed: float, fuel: float) -> float:
         """Fuel mass flow [kg/s]: indicated power over efficiency and heating value."""
-        return self._fuel_rate(self.at_speed(speed), speed, fuel)
-
-    def _fuel_rate(self, point: SpeedPoint, speed: float, fuel: float) -> float:
-        indicated = fuel * point.span * max(speed, 0.0)
-        return indicated / (self.indicated_efficiency * self.lower_heating_value)
+        return fuel_rate_at(self._packed[True], self.at_speed(speed), speed, fuel)
 
     def respond(self, point: SpeedPoint, speed: float, request: float) -> EngineResponse:
         """The torque request met as far as the governors allow.
@@ -151,11 +156,7 @@ class EngineMap:
         request : float
             Torque asked for at the crankshaft [N·m].
         """
-        fuel_min, fuel_max, friction, span = point  # locals: the block asks twice a sample
-        fuel = clip((request - friction) / span, fuel_min, fuel_max) if span > 0 else fuel_min
-        torque = friction + fuel * span
-        return EngineResponse(torque, friction + fuel_max * span, friction + fuel_min * span,
-                              self._fuel_rate(point, speed, fuel), torque * speed)
+        return EngineResponse(*response(self._packed[True], point, speed, request))
 
     @property
     def rated_power(self) -> float:
@@ -184,23 +185,57 @@ def engine_block(emap: EngineMap, dt: float, *, idle_governor: bool = True,
         Block name.
     """
 
-    memo: list = [math.nan, None]  # speed and its SpeedPoint
+    c = emap.constants(idle_governor)
+    c_py = tuple(c.tolist())  # Python floats for the Python pass, the array for the compiled
+    memo: list = [math.nan, None]  # speed and its speed point
 
     def out(t, x, u, p):
         # The block runs twice per sample at the same speed (limits first, then the torque):
         # the speed-only part is kept for the second call.
         w = u[0]
         if w != memo[0]:
-            memo[:] = (w, emap.at_speed(w, idle_governor))
-        return emap.respond(memo[1], w, u[1])  # a tuple (a named one)
+            memo[:] = (w, speed_point(c_py, w))
+        return response(c_py, memo[1], w, u[1])
 
     ins = ("engine_speed", "torque_request")
     return block(name, ins, ("engine_torque", "torque_max", "torque_min", "fuel_rate", "power"),
                  out, dt=dt, feedthrough={"engine_torque": ins, "torque_max": ins[:1],
                                           "torque_min": ins[:1], "fuel_rate": ins,
                                           "power": ins},
-                 kernel=Kernel("engine_out", None, consts(
-                     emap.idle_speed, emap.idle_band, emap.rated_speed, emap.high_idle_speed,
-                     emap.indicated_efficiency, emap.lower_heating_value,
-                     1.0 if idle_governor else 0.0, table_consts(emap.full_load),
-                     table_consts(emap.friction))))
+                 kernel=Kernel("engine_out", None, c))
+
+
+# The law, written once: over the constants c of EngineMap.constants (a tuple of floats in the
+# Python pass, the same numbers as an array in the compiled one, powertrain.kernels): idle
+# speed, idle band, rated speed, high-idle speed, indicated efficiency, lower heating value,
+# idle governor (0/1), then the full-load and the friction table.
+ENGINE_TABLES = 8
+"""Index in the constants of the full-load table."""
+
+
+def speed_point(c, speed: float) -> tuple[float, float, float, float]:
+    """Fuel fractions the governors allow, friction torque and span [N·m] at ``speed``
+    [rad/s] (:class:`SpeedPoint`)."""
+    high, rated = c[4], c[3]
+    hi = clip((high - speed) / (high - rated), 0.0, 1.0)
+    lo = pmin(clip((c[1] - speed) / c[2], 0.0, 1.0), hi) if c[7] > 0.5 else 0.0
+    o_friction = ENGINE_TABLES + 3 * int(c[ENGINE_TABLES])
+    friction = table_at(c, o_friction, speed)
+    return lo, hi, friction, table_at(c, ENGINE_TABLES, speed) - friction
+
+
+def fuel_rate_at(c, point, speed: float, fuel: float) -> float:
+    """Fuel mass flow [kg/s] at fuel fraction ``fuel`` (Willans line)."""
+    indicated = fuel * point[3] * pmax(speed, 0.0)
+    return indicated / (c[5] * c[6])
+
+
+def response(c, point, speed: float, request: float) -> tuple[float, float, float, float,
+                                                             float]:
+    """The request [N·m] met as far as the governors allow at ``speed`` [rad/s], whose
+    :func:`speed_point` is ``point``: the engine block's outputs (:class:`EngineResponse`)."""
+    fuel_min, fuel_max, friction, span = point[0], point[1], point[2], point[3]
+    fuel = clip((request - friction) / span, fuel_min, fuel_max) if span > 0 else fuel_min
+    torque = friction + fuel * span
+    return (torque, friction + fuel_max * span, friction + fuel_min * span,
+            fuel_rate_at(c, point, speed, fuel), torque * speed)

@@ -126,19 +126,28 @@ def gearbox_block(gears: GearSet, dt: float, name: str = "gearbox") -> ct.Nonlin
     overall], ``input_torque``, ``input_torque_limit`` [N·m]. Outputs ``input_speed``
     [rad/s], ``drive_torque`` [N·m, total of both sprockets], ``drive_torque_limit`` [N·m].
     """
-    eta = gears.efficiency
+    c = consts(gears.efficiency)
+    c_py = tuple(c.tolist())  # Python floats for the Python pass, the array for the compiled
 
     def out(t, x, u, p):
-        w_in = 0.5 * (u[0] + u[1]) * u[2]
-        t_in = u[3]
-        loss = eta if t_in * w_in >= 0.0 else 1.0 / eta
-        # the largest forward-acting input torque meets the same mesh losses
-        limit_loss = eta if w_in >= 0.0 else 1.0 / eta
-        return (w_in, t_in * u[2] * loss, u[4] * abs(u[2]) * limit_loss)
+        return gearbox_output(x, u, c_py)
 
     ins = ("sprocket_speed_left", "sprocket_speed_right", "ratio", "input_torque",
            "input_torque_limit")
     return block(name, ins, ("input_speed", "drive_torque", "drive_torque_limit"), out, dt=dt,
                  feedthrough={"input_speed": ins[:3], "drive_torque": ins[:4],
                               "drive_torque_limit": ("ratio", "input_torque_limit")},
-                 kernel=Kernel("gearbox_out", None, consts(eta)))
+                 kernel=Kernel("gearbox_out", None, c))
+
+
+def gearbox_output(x, u, c) -> tuple[float, float, float]:
+    """The outputs of :func:`gearbox_block` from its inputs ``u`` and constants ``c``
+    (``c[1]``: the efficiency): the law written once, also compiled as is for the compiled
+    pass (:mod:`powertrain.kernels`)."""
+    eta = c[1]
+    w_in = 0.5 * (u[0] + u[1]) * u[2]
+    t_in = u[3]
+    loss = eta if t_in * w_in >= 0.0 else 1.0 / eta
+    # the largest forward-acting input torque meets the same mesh losses
+    limit_loss = eta if w_in >= 0.0 else 1.0 / eta
+    return (w_in, t_in * u[2] * loss, u[4] * abs(u[2]) * limit_loss)

@@ -454,12 +454,13 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]) -> tuple[Any, An
     header = ["# A compiled power-train pass, written by powertrain.schedule.compile_numba",
               f"# for {name!r}; named by its hash, safe to delete.",
               "import numpy as np", "from numba import njit", "from powertrain import kernels", ""]
+    named = {id(v): k for k, v in vars(kernels).items() if not k.startswith("_")}
     for key, value in env.items():
         if isinstance(value, np.ndarray):
             data = np.ascontiguousarray(value, dtype="<f8").tobytes().hex()  # exact, inf too
             header.append(f"{key} = np.frombuffer(bytes.fromhex({data!r}), dtype='<f8')")
         else:
-            header.append(f"{key} = kernels.{value.py_func.__name__}")
+            header.append(f"{key} = kernels.{named[id(value)]}")  # a block's out or upd
     text = "\n".join(header) + "\n\n" + source.replace("def ", "@njit(cache=True)\ndef ")
     folder = _cache_folder()
     if folder is not None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import control as ct
 
-from .blocks import Kernel, block, consts
+from .blocks import Kernel, block, consts, pmax, pmin
 
 
 def pivot_demand_block(dt: float, *, pivot_torque: float, ref_deadband: float,
@@ -32,16 +32,15 @@ def pivot_demand_block(dt: float, *, pivot_torque: float, ref_deadband: float,
     ``torque_request`` [N·m].
     """
 
+    c = consts(pivot_torque, ref_deadband, steer_deadband)
+    c_py = tuple(c.tolist())  # Python floats for the Python pass, the array for the compiled
+
     def out(t, x, u, p):
-        req, v_ref, steer = u
-        if abs(v_ref) < ref_deadband and abs(steer) > steer_deadband:
-            return (abs(steer) * pivot_torque,)
-        return (req,)
+        return pivot_output(x, u, c_py)
 
     ins = ("cruise_request", "speed_ref", "steer")
     return block(name, ins, ("torque_request",), out, dt=dt, feedthrough={"torque_request": ins},
-                 kernel=Kernel("pivot_out", None,
-                               consts(pivot_torque, ref_deadband, steer_deadband)))
+                 kernel=Kernel("pivot_out", None, c))
 
 
 def controlled_differential_block(dt: float, *, steer_brake_max: float, brake_max_side: float,
@@ -60,16 +59,11 @@ def controlled_differential_block(dt: float, *, steer_brake_max: float, brake_ma
         Brake capacity of one side [N·m]; service + steering braking is capped there.
     """
 
+    c = consts(steer_brake_max, brake_max_side)
+    c_py = tuple(c.tolist())
+
     def out(t, x, u, p):
-        drive, bl, br, steer = u
-        s = max(-1.0, min(1.0, steer))
-        steer_brake = abs(s) * steer_brake_max
-        if s > 0.0:
-            bl += steer_brake
-        elif s < 0.0:
-            br += steer_brake
-        half = 0.5 * drive
-        return (half, half, min(bl, brake_max_side), min(br, brake_max_side))
+        return differential_output(x, u, c_py)
 
     ins = ("drive_torque", "brake_left", "brake_right", "steer")
     outs = ("sprocket_torque_left", "sprocket_torque_right", "brake_torque_left",
@@ -77,8 +71,33 @@ def controlled_differential_block(dt: float, *, steer_brake_max: float, brake_ma
     return block(name, ins, outs, out, dt=dt,
                  feedthrough={"sprocket_torque_left": ins[:1], "sprocket_torque_right": ins[:1],
                               "brake_torque_left": ins[1:], "brake_torque_right": ins[1:]},
-                 kernel=Kernel("differential_out", None,
-                               consts(steer_brake_max, brake_max_side)))
+                 kernel=Kernel("differential_out", None, c))
+
+
+# The laws, written once: over the inputs u and the constants c (a tuple of floats in the
+# Python pass, the same numbers as an array in the compiled one, powertrain.kernels), x unused.
+
+def pivot_output(x, u, c) -> tuple[float]:
+    """``torque_request`` [N·m] of :func:`pivot_demand_block`; ``c``: pivot torque, reference
+    and steer dead bands."""
+    req, v_ref, steer = u[0], u[1], u[2]
+    if abs(v_ref) < c[2] and abs(steer) > c[3]:
+        return (abs(steer) * c[1],)
+    return (req,)
+
+
+def differential_output(x, u, c) -> tuple[float, float, float, float]:
+    """Sprocket and brake torques [N·m] of :func:`controlled_differential_block`; ``c``:
+    steering-brake torque at full steer, brake capacity of one side."""
+    drive, bl, br, steer = u[0], u[1], u[2], u[3]
+    s = pmax(-1.0, pmin(1.0, steer))
+    steer_brake = abs(s) * c[1]
+    if s > 0.0:
+        bl += steer_brake
+    elif s < 0.0:
+        br += steer_brake
+    half = 0.5 * drive
+    return (half, half, pmin(bl, c[2]), pmin(br, c[2]))
 
 
 def independent_split_block(dt: float, *, pivot_torque: float, ref_deadband: float,

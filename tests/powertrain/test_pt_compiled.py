@@ -4,6 +4,8 @@ own keeps the Python pass; parameters given to the stepper reach the compiled pa
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pt_vehicle import load
@@ -107,3 +109,21 @@ def test_the_pass_is_cached_by_its_text_and_compiled_without_a_folder(tmp_path, 
         y, x_next = evaluate(0.0, x, u)
         assert list(y) == expected[0] and list(x_next) == expected[1]
     assert not list((tmp_path / "elsewhere").iterdir())
+
+
+def test_the_pass_cache_key_covers_every_module_whose_laws_it_compiles() -> None:
+    """The compiled pass is cached by a hash over ``kernels.PASS_SOURCES``: every module of
+    the package that ``kernels`` compiles code from must be there, or an edit of its law would
+    load a stale pass (numba checks only the file that defines a cached function)."""
+    import inspect
+    import types
+
+    from powertrain import kernels
+
+    used = {Path(inspect.getfile(v)).name for v in vars(kernels).values()
+            if isinstance(v, types.ModuleType) and v.__name__.startswith("powertrain.")}
+    compiled_from = {Path(inspect.getfile(getattr(v, "py_func", v))).name
+                     for v in vars(kernels).values() if hasattr(v, "py_func")}
+    assert used and compiled_from
+    assert used | compiled_from <= set(kernels.PASS_SOURCES)
+    assert len(compiled_from) >= 9  # the laws are compiled from the block modules themselves
