@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import logging
+import math
 import os
 import stat
 import sys
@@ -568,12 +569,13 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]
               f"# for {name!r}; named by its hash, safe to delete.",
               "import math", "import numpy as np", "from numba import njit",
               "from powertrain import kernels", ""]
+    named = {id(v): k for k, v in vars(kernels).items() if not k.startswith("_")}
     for key, value in env.items():
         if isinstance(value, np.ndarray):
             data = np.ascontiguousarray(value, dtype="<f8").tobytes().hex()  # exact, inf too
             header.append(f"{key} = np.frombuffer(bytes.fromhex({data!r}), dtype='<f8')")
         else:
-            header.append(f"{key} = kernels.{value.py_func.__name__}")
+            header.append(f"{key} = kernels.{named[id(value)]}")  # a block's out or upd
     text = "\n".join(header) + "\n\n" + source.replace("def ", "@njit(cache=True)\ndef ")
     folder = _cache_folder()
     if folder is not None:
@@ -598,7 +600,7 @@ def _compiled_pass(name: str, source: str, env: dict[str, Any]
             pass
     _log.warning("%s: compiling the power train's pass (no private cache folder: at every "
                  "run, a few seconds)", name)
-    namespace = dict(env)
+    namespace = {"math": math, **env}
     exec(compile(source, f"<compiled schedule {name}>", "exec"), namespace)
     for n in _PASS_FUNCTIONS:  # compiled in place: each reads the others from this namespace
         namespace[n] = njit(namespace[n])
