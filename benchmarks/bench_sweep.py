@@ -31,6 +31,7 @@ import functools
 import json
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -201,6 +202,11 @@ def main() -> None:
         print(f"speed-up serial / parallel: {t_serial / t_parallel:.2f} "
               f"(ideal {args.workers}); identical results: {same}; "
               f"load average now {os.getloadavg()[0]:.2f}")
+        # a round's two sides ran back to back: their ratio is the pair least moved by the
+        # host's drift from round to round (seen here: the same serial runs 20 % apart)
+        rounds = sorted(s / p for s, p in zip(t_serials, t_parallels, strict=True))
+        print(f"per round (serial / parallel of the same round): "
+              f"{', '.join(f'{r:.2f}' for r in rounds)}; median {statistics.median(rounds):.2f}")
 
 
 if __name__ == "__main__":
