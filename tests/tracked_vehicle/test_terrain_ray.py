@@ -211,3 +211,39 @@ def test_non_finite_pose_gives_nan_not_a_silent_no_contact():
     p = np.array([[np.nan, 0.0, 0.0], [0.0, 0.0, 0.0]])
     u = np.array([[0.0, 0.0, 1.0], [0.0, np.inf, 1.0]])
     assert np.all(np.isnan(terrain.sinkage_along(p, u)))
+
+
+def test_the_level_shortcut_is_the_ray_to_the_bit():
+    """``kernel.ray_on_level`` (the soil kernel's ray on a level plane, without surface
+    evaluations) answers only where its answer is the ray's, every bit of it: points above
+    and below level ground, on ditch floors, near walls, fillets and ramp ends, with tilted
+    links (some facing away). A wrong answer would change a sub-area's sinkage."""
+    rng = np.random.default_rng(47)
+    terrains = (T.flat(), T.ditch(start=6.0, length=5.0, depth=0.2),
+                T.ditch(start=2.0, length=3.0, depth=0.3, ramp=0.4),
+                T.step(position=3.0, height=0.15), T.bump(position=4.0, radius=0.4),
+                T.tilted(T.flat(), grade_percent=30.0),
+                T.iso8608("D", seed=4, length=20.0, width=3.0))
+    answered = 0
+    n = 3000
+    for terrain in terrains:
+        args = terrain.kernel_args()
+        x = rng.uniform(0.0, 14.0, n)
+        x[: n // 2] = (rng.choice([2.0, 3.0, 5.0, 6.0, 11.0], n // 2)
+                       + rng.normal(0, 0.03, n // 2))
+        y = rng.uniform(-1.4, 1.4, n)
+        z = terrain.height(x, y) + rng.uniform(-0.15, 0.05, n)
+        tilt = np.radians(rng.uniform(0.0, 95.0, n))
+        azimuth = rng.uniform(0.0, 2 * np.pi, n)
+        u = np.column_stack([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth),
+                             np.cos(tilt)]) * rng.uniform(0.999, 1.001, (n, 1))
+        for k in range(n):
+            h, hx, hy = kernel.height_gradient(x[k], y[k], *args)
+            got = kernel.ray_on_level(x[k], y[k], z[k], *u[k], h, hx, hy, args[0], args[1])
+            if not got[0]:
+                continue
+            answered += 1
+            ray = kernel.ray_to_surface(x[k], y[k], z[k], *u[k], *args)
+            assert np.array(got[1:]).tobytes() == np.array(ray).tobytes(), \
+                (terrain.description, k, got, ray)
+    assert answered > 8000  # the cases do test the shortcut

@@ -26,6 +26,7 @@ from ..terrain.kernel import (
     TOLERANCE,
     height_gradient,
     level_over,
+    ray_on_level,
     ray_to_surface,
     soil_index_point,
 )
@@ -366,19 +367,25 @@ def link_soil_wrench_memory(pos, rot, vel, omega, sub_offsets, sub_area, sub_hal
             py = pos[i, 1] + ry
             pz = pos[i, 2] + rz
             contact_state = state[i, s, S_IN_CONTACT]
-            gap = 0.0
-            if contact_state <= 0.5:  # not parting: the crossing matters only in contact
-                z_below, _zx, _zy = height_gradient(px, py, kind, params, grid, grid_meta)
-                gap = z_below - pz
+            z_below, zx_below, zy_below = height_gradient(px, py, kind, params, grid,
+                                                          grid_meta)
+            gap = z_below - pz
             if contact_state <= 0.5 and (gap <= TOLERANCE or _above_rut(
                     px, py, gap, u3x, u3y, u3z, kind, params, keys, slots, cells, inv_cell,
                     tile)):
                 # at or above the ground (the ray finds no sinkage, see _above_ground) or
-                # surely above its rut: either way no contact, as the ray would find
+                # surely above its rut: either way no contact, as the ray would find (not
+                # parting, so the crossing is unused)
                 delta, gx, gy, nx, ny, nz = 0.0, px, py, 0.0, 0.0, 1.0
             else:
-                delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(
-                    px, py, pz, u3x, u3y, u3z, kind, params, grid, grid_meta)
+                answered = False
+                if zx_below == 0.0 and zy_below == 0.0:  # perhaps level: the ray's own
+                    # arithmetic without its surface evaluations, where it is that
+                    answered, delta, gx, gy, _gz, nx, ny, nz = ray_on_level(
+                        px, py, pz, u3x, u3y, u3z, z_below, zx_below, zy_below, kind, params)
+                if not answered:
+                    delta, gx, gy, _gz, nx, ny, nz = ray_to_surface(
+                        px, py, pz, u3x, u3y, u3z, kind, params, grid, grid_meta)
             if delta != delta:
                 raise ValueError("link_soil_wrench: the terrain returned a NaN sinkage "
                                  "(non-finite link pose or terrain data)")

@@ -431,6 +431,74 @@ def ray_to_surface(px, py, pz, ux, uy, uz, kind, params, grid, grid_meta):
     return d, gx, gy, gz, nx, ny, nz
 
 
+@njit(cache=True, inline="always")
+def ray_on_level(px, py, pz, ux, uy, uz, z, zx, zy, kind, params):
+    """:func:`ray_to_surface` where the surface is level, bit for bit, without its surface
+    evaluations; or no answer.
+
+    ``z, zx, zy`` are :func:`height_gradient` at (px, py). This runs :func:`ray_crossing`'s
+    own arithmetic (normalisation, march, Newton steps, tolerance test, normal) with that
+    height and those slopes at every point of the march, and answers only where that is
+    what the solver sees: the march ends by the tolerance test before any bracket, and the
+    surface is one level plane (:func:`level_over`, where height and slopes are the same
+    bits everywhere) over every X from p to the crossing. Anything else (a bracket to refine,
+    no crossing within reach, a march beyond the level span, a ray facing down, a non-finite
+    value) gives no answer, for the caller to cast the ray. Returns ``(answered, delta, gx,
+    gy, gz, nx, ny, nz)``; ``tests/tracked_vehicle/test_terrain_ray.py`` checks it against
+    the ray to the bit.
+    """
+    no = (False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    if not (math.isfinite(px + py + pz + ux + uy + uz) and math.isfinite(z + zx + zy)):
+        return no
+    norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if not norm > 0.0 or not uz > 0.0:
+        return no
+    ux /= norm
+    uy /= norm
+    uz /= norm
+    lipschitz = params[3] * math.sqrt(ux * ux + uy * uy) + uz
+    s = 0.0
+    direction = 1.0
+    cap = MAX_MARCH_STEP
+    fa = 0.0
+    marches = 0
+    evaluations = 0
+    while True:
+        f = z - (pz + s * uz)  # _gap on the level plane
+        d = zx * ux + zy * uy - uz
+        evaluations += 1
+        if abs(f) <= TOLERANCE:
+            break
+        if evaluations == 1:
+            direction = 1.0 if f > 0.0 else -1.0
+            if abs(f) / lipschitz > SEARCH_RANGE:
+                return no
+        elif f * fa < 0.0 or abs(s) >= SEARCH_RANGE or marches >= MAX_MARCH:
+            return no
+        a = s
+        fa = f
+        safe = abs(fa) / lipschitz
+        limit = max(cap, 4.0 * safe)
+        step = limit
+        if d != 0.0:
+            newton = -fa / d * direction
+            if newton > 0.0:
+                step = min(newton, limit)
+        if step >= limit:
+            cap *= 2.0
+        step = max(step, safe)
+        s = a + direction * step
+        if abs(s) > SEARCH_RANGE:
+            s = direction * SEARCH_RANGE
+        marches += 1
+    gx = px + s * ux
+    half = 0.5 * abs(gx - px)
+    if not level_over(0.5 * (px + gx), half, kind, params):
+        return no
+    inv = 1.0 / math.sqrt(zx * zx + zy * zy + 1.0)
+    return True, s, gx, py + s * uy, pz + s * uz, -zx * inv, -zy * inv, inv
+
+
 @njit(cache=True)
 def soil_index_point(x, y, patches):
     """Soil index at world (x, y): 0 (the default soil) unless inside a patch.
