@@ -98,16 +98,13 @@ class Fmi2Adapter(Fmi2Slave):
         names = self._exchange_ready(vin, floats, current_time, step_size, vout)
         if names is None:
             return None
-        self._values.update(zip(names, floats, strict=True))  # as set_real stores them
-        # do_step: its checks passed in _exchange_ready
-        self._end_requested = ""
-        ok = self._guarded(current_time, self._do_step, current_time, step_size,
-                           dict(zip(names, floats, strict=True))) is not None
-        if ok and self._end_requested:  # FMI 2.0 cannot ask the host to stop
+        # set_real, then do_step after its checks (passed in _exchange_ready)
+        got = self._exchange_step(names, floats, current_time, step_size)
+        if got[0] and self._end_requested:  # FMI 2.0 cannot ask the host to stop
             self.log(f"{self.instance_name}: t = {self._time:.9g} s: the model asks to end "
                      f"the simulation ({self._end_requested}); FMI 2.0 has no way to say so",
                      Fmi2Status.warning)
-        return ok, (self._output_vector if ok else None)
+        return got
 
     def get_real(self, vrs: list[int]) -> list[float]:
         """Values of Real variables."""

@@ -150,6 +150,7 @@ class GuardedSlave:
         # only, or None where the general path must answer
         self._set_plans: dict[tuple[int, ...], Any] = {}
         self._output_names = tuple(s.name for s in self.OUTPUTS)
+        self._vector_shape = (len(self._output_names),)
         self._output_getter = _tuple_getter(self._output_names)
         self._inputs = {s.name: s for s in self.INPUTS}
         self._params = {p.name: p for p in self.PARAMETERS}
@@ -225,15 +226,21 @@ class GuardedSlave:
         model time [s] for ``"t = ... s"``, formatted only when it fails)."""
         try:
             return fn(*args)
-        except SlaveError as exc:
+        except Exception as exc:
+            self._failed(what, exc)
+        return None
+
+    def _failed(self, what: str | float, exc: Exception) -> None:
+        """:meth:`_fail` with the message of an exception raised while doing ``what``."""
+        if isinstance(exc, SlaveError):
             self._fail(str(exc))
-        except (ValueError, OSError, LookupError, ArithmeticError, RuntimeError) as exc:
+        elif isinstance(exc, (ValueError, OSError, LookupError, ArithmeticError,
+                              RuntimeError)):
             # the model's own errors (ParameterError, DataFileError, StepError) name
             # what and where; keep their message
             self._fail(f"{_what(what)}: {exc}")
-        except Exception as exc:  # anything else is a bug; still never a crash of the host
+        else:  # anything else is a bug; still never a crash of the host
             self._fail(f"{_what(what)}: internal error {type(exc).__name__}: {exc}")
-        return None
 
     # ---------------------------------------------------------------- FMI entry points
 
@@ -320,6 +327,32 @@ class GuardedSlave:
             return False
         result = self._guarded(current_time, self._do_step, current_time, step_size)
         return result is not None
+
+    def _exchange_step(self, names: tuple[str, ...], values: list[float], t: float,
+                       dt: float) -> tuple[bool, Any]:
+        """The set and the step of a host's per-step calls made as one, once
+        :meth:`_exchange_ready` said they may be (``names`` its answer, ``values`` the inputs
+        as floats): the inputs stored as ``set_real`` stores them, then what ``do_step`` does
+        after its checks (:meth:`_checked_step`, :meth:`_guarded`, :meth:`_do_step`), written
+        out. Returns whether the step was ok and the outputs as ``_output_array`` then gives
+        them (None: read them with ``get_real``)."""
+        self._values.update(zip(names, values, strict=True))
+        self._end_requested = ""
+        try:  # _do_step's vector step under _guarded
+            vector = self._step_values(t, dt, dict(zip(names, values, strict=True)))
+            self._time = t + dt
+            if ((vector.dtype is _FLOAT64 or vector.dtype == _FLOAT64)
+                    and vector.shape == self._vector_shape and math.isfinite(_sum(vector))):
+                self._output_vector, self._outputs_pending = vector, True
+            else:  # stored now over the last ones; a non-finite output is named
+                self._sync_outputs()
+                self._output_vector = None
+                self._store_output_list(vector.tolist(), self._time)
+            self._inputs_dirty = False
+        except Exception as exc:  # as _guarded reports it
+            self._failed(t, exc)
+            return False, None
+        return True, self._output_vector
 
     def _exchange_ready(self, vin: list[int], values: list[float], t: float, dt: float,
                         vout: list[int]) -> tuple[str, ...] | None:

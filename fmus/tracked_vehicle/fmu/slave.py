@@ -167,7 +167,8 @@ class TrackedVehicle(GuardedSlave):
 
     def _step_values(self, t: float, dt: float, inputs: Mapping[str, float]) -> Any:
         out = self._vehicle.step_values(dt, inputs)
-        self._record()
+        if self._recorder is not None:  # off: no call
+            self._record()
         return out
 
     def _end(self) -> None:
