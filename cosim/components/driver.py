@@ -142,6 +142,7 @@ class DriverComponent(Component):
         self._distance = 0.0
         self._u = np.zeros(len(self.inputs))
         self._x_start: float | None = None
+        self._out = np.zeros(3)  # exchange's outputs
 
     @property
     def can_save_state(self) -> bool:
@@ -184,7 +185,7 @@ class DriverComponent(Component):
         values and errors; the inputs array is kept, not copied: the caller does not use it
         again)."""
         if inputs.size:
-            v = float(inputs[0])
+            v = inputs.item(0)
             if not math.isfinite(v):
                 self.set_inputs(inputs)  # raises, naming the input
             self._u = inputs
@@ -195,8 +196,14 @@ class DriverComponent(Component):
                 self._distance += v * h
         else:
             self._u = inputs
-        self._t = t + h
-        return self.get_outputs()
+        self._t = t = t + h
+        # get_outputs, into this driver's own array (the master copies it)
+        s = self._current_distance()
+        speed, steer, out = self.speed, self.steer, self._out
+        out[0] = speed.table(t if speed.over == "time" else s)
+        out[1] = steer.table(t if steer.over == "time" else s) if steer else 0.0
+        out[2] = s
+        return out
 
     def save_state(self) -> object:
         """Time, distance, inputs and x at start."""

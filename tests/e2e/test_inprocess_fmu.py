@@ -215,3 +215,45 @@ def test_outputs_served_as_the_model_vector_equal_the_values_read(tmp_path) -> N
             _set_fast_access(True)
     finally:
         component.terminate()
+
+
+@pytest.mark.parametrize("failure", ["raises", "nan"])
+def test_a_failing_step_in_one_call_fails_as_the_three_calls(tmp_path, failure) -> None:
+    """The vehicle slave's step made with its set in one call (``Fmi2Adapter._exchange``):
+    a model that raises, or one whose outputs are not finite, gives the error of
+    set_inputs + do_step, with the same messages."""
+    scenario = load_scenario(SCENARIOS / "ditch_superelement.toml",
+                             overrides=["master.stop_time=0.01", *_NO_PLOTS])
+    found = []
+    for one_call in (True, False):
+        out = tmp_path / str(one_call)
+        out.mkdir()
+        (out / run_module.TERRAIN_FILE).write_text(run_module.terrain_file_text(scenario))
+        component = run_module.vehicle_from_fmu(scenario, out)
+        try:
+            component.initialise(0.0)
+            assert component.in_process and component._one_call is not None
+            u = np.array([4000.0, 3500.0, 0.0, 0.0, 0.0])
+            component.exchange(0.0, 1e-3, u.copy())
+            model = component._fmu.slave._vehicle
+            good = model.step_values
+
+            def broken(dt, inputs, good=good):
+                if failure == "raises":
+                    raise ValueError("the wall came too soon")
+                y = good(dt, inputs)
+                y[3] = math.nan
+                return y
+
+            model.step_values = broken
+            with pytest.raises(StepError) as info:
+                if one_call:
+                    component.exchange(1e-3, 1e-3, u.copy())
+                else:
+                    component.set_inputs(u.copy())
+                    component.do_step(1e-3, 1e-3)
+            found.append((str(info.value), [m for m in component.messages if m[0] != "ok"]))
+        finally:
+            component.terminate()
+    assert found[0] == found[1]
+    assert ("the wall came too soon" if failure == "raises" else "is nan") in found[0][0]
