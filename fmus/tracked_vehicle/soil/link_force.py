@@ -73,7 +73,7 @@ def _above_ground(px, py, pz, kind, params, grid, grid_meta):
 RUT_SLACK = 1.0e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _above_rut(px, py, gap, ux, uy, uz, kind, params, keys, slots, cells, inv_cell, tile):
     """Whether a sub-area ``gap`` [m] (> 0) below the original surface right beneath it lies
     surely above the deformed surface, so that the ray along u'3 (``ux, uy, uz``, uz > 0) and

@@ -431,7 +431,7 @@ def ray_to_surface(px, py, pz, ux, uy, uz, kind, params, grid, grid_meta):
     return d, gx, gy, gz, nx, ny, nz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def ray_on_level(px, py, pz, ux, uy, uz, z, zx, zy, kind, params):
     """:func:`ray_to_surface` where the surface is level, bit for bit, without its surface
     evaluations; or no answer.
