@@ -43,6 +43,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ..borrow import borrowed
 from ..ports import INPUT_NAMES, OUTPUT_NAMES, rut_profile_ports
 from ..rigid import apply_force, rotation_into
 from ..soil._numba_cache import KERNEL_SOURCES
@@ -77,10 +78,11 @@ from ..terrain.memory_kernel import (
 )
 
 # Recompile when the soil laws, the terrain kernel or the port table change, not only this
-# file (the port slots are compiled in as constants).
+# file (the port slots are compiled in as constants); and the folder's other compiled files
+# (stepping.py's one call links in this file's kernels, the reservation and the holder).
 _install_stamped_cache(Path(__file__).parent,
-                       (*KERNEL_SOURCES, "rigid.py", "ports.py",
-                        "superelement/kernel.py"))
+                       (*KERNEL_SOURCES, "rigid.py", "ports.py", "holder.py", "borrow.py",
+                        "superelement/kernel.py", "superelement/reservation.py"))
 
 # The arm count n (2 per station, the vehicle's) sets the layout of the state, the
 # coordinates u and the diagnostics; the kernel reads it from the model (``arm_mass``). The
@@ -2683,7 +2685,7 @@ def rut_outputs(x, field_fields, rear_x, track_y, width, gap, band, width_share,
     n_stations : int
         Stations of each profile.
     """
-    field = GroundField(*field_fields)
+    field = borrowed(GroundField(*field_fields))  # no reference counts per tile (..borrow)
     a = rotation_into(x[X_Q:X_Q + 4], np.empty((3, 3)))
     r00, r01, r02, r10, r11, r12 = a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2]
     norm = math.sqrt(r00 * r00 + r10 * r10)

@@ -55,7 +55,7 @@ from ..vehicle_data import VehicleData, load_vehicle
 from . import kernel as K
 from .display import DisplayGeometry
 from .display import body_poses as display_poses
-from .reservation import tiles_to_keep_free
+from .stepping import DIVERGED, GROW, OVERFLOWED, StepPack, hold_pack, step_held
 
 SUPERELEMENT_DATA = Path(__file__).resolve().parent.parent / "data" / "superelement.toml"
 
@@ -281,12 +281,11 @@ class SuperelementVehicle:
         self._out = np.zeros(len(self.output_names))
         self._out[self._mass_slot] = self._vehicle_mass
         self._constant_outputs = self._model_ports_constant()
-        self._constant_tail = (None if self._constant_outputs is None else np.array(
-            [self._constant_outputs[k] for k in self.output_names[len(self._kernel_names):]]))
         self._time = 0.0
         self._x = self._initial_state(tuple(options.initial_position), options.initial_yaw)
         self._diag = np.zeros(K.n_diagnostics(self._n_arms, N_SIDES * data.n_rollers,
                                               self._model.gp_side.shape[0]))
+        self._hold_step()
         self.settle_report: SettleReport | None = None
         if options.settle:
             self.settle()
@@ -766,18 +765,6 @@ class SuperelementVehicle:
         return min(self.params.max_internal_step,
                    self.params.step_times_frequency / self._fastest_mode(soils))
 
-    def _reserve_tiles(self, x: np.ndarray, span: float) -> None:
-        """Keep free, in the ground memory, every tile a write in the next ``span`` [s] can
-        create (:func:`.reservation.tiles_to_keep_free`): a write is a stripe across the
-        belt (half its width), covers the cells whose centres lie in it (one cell), and a
-        point's ray may meet the ground off the point on a slope (:data:`RAY_REACH`)."""
-        if self._boxes is None:
-            self._boxes = self._point_boxes()
-        memory = self.memory
-        reach = 0.5 * self._model.track_width + memory.cell + RAY_REACH
-        memory.keep_free(int(tiles_to_keep_free(x, self._boxes, span, reach,
-                                                TILE * memory.cell)))
-
     def _point_boxes(self) -> np.ndarray:
         """float64[n_tracks, 4]: per track, the half sides (x, y, z) of the hull-fixed box
         of its ground points and their furthest distance from the hull centre [m], at the
@@ -825,7 +812,7 @@ class SuperelementVehicle:
         brakes[INPUT_NAMES.index("brake_torque_left")] = brake_torque
         brakes[INPUT_NAMES.index("brake_torque_right")] = brake_torque
         n = max(1, round(duration / self.internal_step))
-        self._advance(self._x, n, duration / n, brakes, RELAX_RATE)
+        self._advance(n, duration / n, brakes, RELAX_RATE)
 
     def end_settle(self) -> None:
         """Start from the settled pose at rest; the pads' shear displacements stay (on firm
@@ -865,17 +852,22 @@ class SuperelementVehicle:
         force = d[gf:gf + 3]
         return d[gm:gm + 3] - np.cross(shift, force)
 
-    def _advance(self, x: np.ndarray, n: int, h: float, inputs: np.ndarray,
-                 relax: float = 0.0) -> None:
-        if self.memory is not None:
-            self._reserve_tiles(x, n * h)
+    def _advance(self, n: int, h: float, inputs: np.ndarray, relax: float = 0.0,
+                 outputs: bool = False) -> None:
+        """``n`` internal steps of ``h`` [s] of the state, in one compiled call
+        (:func:`.stepping.step_held`: the tile reservation, the steps, the pool's overflow
+        check and, with ``outputs``, the output vector ``_out``)."""
+        if self.memory is not None and self.memory.field is not self._ground.field:
             self._use_field()
-        done = K.advance(x, n, h, inputs, *self._packed, self._field_fields,
-                         self._ground.memory, relax, self._diag)
-        if done < n:
-            raise StepError(self._time + done * h,
+        status, value = step_held(self._step_pack, inputs, n, h, relax, outputs, True)
+        if status == GROW:  # the pool grows first (Python), then the step
+            self.memory.keep_free(value)
+            self._use_field()
+            status, value = step_held(self._step_pack, inputs, n, h, relax, outputs, False)
+        if status == DIVERGED:
+            raise StepError(self._time + value * h,
                             "super-element state became non-finite (diverged)")
-        if self.memory is not None and self.memory.overflowed():
+        if status == OVERFLOWED:
             # a write found the pool full: that soil's rut and depth were lost
             raise StepError(self._time + n * h,
                             f"the ground memory ran out of free tiles within one step (pool "
@@ -883,6 +875,35 @@ class SuperelementVehicle:
                             f"{self.memory.settings.max_tiles}): more new ground than the "
                             f"pool margin; use a shorter communication step or a larger "
                             f"ground-memory budget")
+
+    def _hold_step(self) -> None:
+        """Hold what :func:`.stepping.step_held` reads (:class:`.stepping.StepPack`): once,
+        and again whenever the ground memory's field is replaced (:meth:`_use_field`)."""
+        memory = self.memory
+        if memory is None:
+            boxes, reach, tile, margin = np.zeros((N_SIDES, 4)), 0.0, 1.0, 0
+            self._rut_rear_x = np.zeros(N_SIDES)
+        else:  # the reservation (every tile a write in the next step can create: a write
+            # is a stripe across the belt, half its width, covers the cells whose centres lie
+            # in it, one cell, and a point's ray may meet the ground off the point on a
+            # slope, RAY_REACH; .reservation.tiles_to_keep_free), the rut outputs' rear hubs
+            if self._boxes is None:
+                self._boxes = self._point_boxes()
+            if self._rut_rear_x is None:  # per side, the rear hub (sprocket or idler) [m]
+                self._rut_rear_x = np.array([np.min(self._model.hubs[s, :, 0])
+                                             for s in range(2)])
+            boxes = self._boxes
+            reach = 0.5 * self._model.track_width + memory.cell + RAY_REACH
+            tile = TILE * memory.cell
+            margin = memory.settings.margin
+        self._step_pack = hold_pack(StepPack(
+            self._x, self._diag, self._out, *self._packed, self._field_fields,
+            memory is not None, boxes, float(reach), float(tile), int(margin),
+            float(self._model.pitch_radius), self._hull_offset, self._track_centre_y,
+            float(SLIP_SPEED_FLOOR), int(self._n_arms), self._rut_rear_x,
+            float(self.data.track.width), float(RUT_GAP), float(RUT_BAND),
+            float(RUT_WIDTH_SHARE), self._rut_depth_slots, self._rut_profile_starts,
+            int(RUT_PROFILE_STATIONS)))
 
     # ------------------------------------------------------------------ public API
     @property
@@ -908,39 +929,37 @@ class SuperelementVehicle:
             missing one keeps its last value (:class:`~..inputs.InputHold`).
         """
         self._advance_by(dt, inputs)
-        return self.outputs()
+        return self._output_dict()
 
     def step_values(self, dt: float, inputs: Mapping[str, float]) -> np.ndarray:
         """:meth:`step`, the outputs as one vector in ``output_names`` order (a new array;
         the same values as the dict, tested): for a host that keeps them as a vector."""
         self._advance_by(dt, inputs)
-        self._kernel_outputs()
-        if self._constant_outputs is None:
-            self._write_rut(self._out)
-            return self._out.copy()
-        # the model's ports are constants: those of the dict, after the kernel's
-        out = self._out.copy()
-        n_kernel = len(self._kernel_names)
-        out[n_kernel:] = self._constant_tail
-        return out
+        return self._out.copy()
 
     def outputs(self) -> dict[str, float]:
         """Current values of every output port (SI units, see ``ports.py``)."""
         self._kernel_outputs()
+        if self._constant_outputs is None:
+            self._write_rut(self._out)
+        return self._output_dict()
+
+    def _output_dict(self) -> dict[str, float]:
+        """``_out`` as the dict of every output port."""
         if self._constant_outputs is not None:  # the model's ports hold constants: the
             out = self._constant_outputs.copy()  # kernel's written on a copy of them
             n = len(self._kernel_names)
             out.update(zip(self._kernel_names, self._out[:n].tolist(), strict=True))
             return out
-        self._write_rut(self._out)
         return dict(zip(self.output_names, self._out.tolist(), strict=True))
 
     def _advance_by(self, dt: float, inputs: Mapping[str, float]) -> None:
-        """Advance by ``dt`` [s] in equal internal steps no longer than ``internal_step``."""
+        """Advance by ``dt`` [s] in equal internal steps no longer than ``internal_step``;
+        the output vector ``_out`` of the step's end written."""
         check_step(dt, self._time)
         values = self._hold.update(inputs, self._time)
         n = max(1, math.ceil(dt / self.internal_step - 1e-9))
-        self._advance(self._x, n, dt / n, values)
+        self._advance(n, dt / n, values, 0.0, True)
         self._time += dt
 
     def _kernel_outputs(self) -> None:
@@ -983,6 +1002,7 @@ class SuperelementVehicle:
         if field is not self._ground.field:
             self._ground = self._ground._replace(field=field)
             self._field_fields = tuple(field)
+            self._hold_step()
 
     def get_state(self) -> StateImage:
         """A deep copy of the complete state: ``x`` (kernel layout ``kernel.X_*``),

@@ -1,0 +1,145 @@
+"""Bit-identity probe of the super-element model: run it under two trees and compare (issue 14).
+
+Runs the super-element M113 on the paper's ditch (from 4.3 m, over the near wall) and on
+level ground, on LETE sand, heavy clay and asphalt, each with the paper's per-contact ground
+and with the ground memory: 300 macro steps of 1 ms (driven, one brake on late, a drawbar
+load), then 20 of 5 ms (several internal steps a call). It saves every step's output vector
+(``step_values``), every tenth step's output dict (``step``, as a vector) and ``outputs()``,
+the state image and diagnostics at the end, the outputs after a state restored from step 100
+and run again to the end (must equal the first run's), and the rut outputs of the final
+field read from a fresh vehicle given that state. Two trees give the same physics, to the last
+bit, when ``--compare`` finds every array equal::
+
+    PYTHONPATH=<tree A> .venv/bin/python benchmarks/superelement_identity_probe.py a.npz
+    PYTHONPATH=<tree B> .venv/bin/python benchmarks/superelement_identity_probe.py b.npz
+    .venv/bin/python benchmarks/superelement_identity_probe.py --compare a.npz b.npz
+
+A difference prints each array that differs with its largest relative difference.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+SOILS = ("lete_sand", "heavy_clay_wes_25", "asphalt")
+MEMORY = ("per_contact", "soil")
+TERRAINS = ("paper_ditch", "flat")
+STEPS = 300
+LONG_STEPS = 20
+RESTORE_AT = 100
+
+
+def _inputs(k: int) -> dict[str, float]:
+    u = 2500.0 + 10.0 * k  # N.m
+    return {"sprocket_torque_left": u, "sprocket_torque_right": 0.9 * u,
+            "brake_torque_left": 0.0, "brake_torque_right": 50.0 if k > 200 else 0.0,
+            "drawbar_force": 1000.0}
+
+
+def _drive(veh, first: int, rows: list, dicts: list, outs: list) -> None:
+    """Steps ``first`` .. the end of the run, appending their outputs."""
+    names = veh.output_names
+    for k in range(first, STEPS + LONG_STEPS):
+        dt = 1e-3 if k < STEPS else 5e-3
+        if k % 10 == 3:  # the dict face now and then
+            d = veh.step(dt, _inputs(k))
+            dicts.append([d[n] for n in names])
+            rows.append(np.array(dicts[-1]))
+        else:
+            rows.append(veh.step_values(dt, _inputs(k)).copy())
+        if k % 10 == 7:
+            o = veh.outputs()
+            outs.append([o[n] for n in names])
+
+
+def run(out: str) -> None:
+    """Run every case with the code on ``sys.path`` and save the arrays to ``out`` (.npz)."""
+    import fmus
+    from fmus.tracked_vehicle.terrain.spec import load_terrain
+    from fmus.tracked_vehicle.vehicle import VehicleOptions, create_vehicle
+
+    print("code:", fmus.__file__)
+    res: dict[str, np.ndarray] = {}
+    for terrain_name in TERRAINS:
+        terrain = None if terrain_name == "flat" else load_terrain(terrain_name)
+        start = (0.0, 0.0) if terrain is None else (4.3, 0.0)
+        for soil in SOILS:
+            for memory in MEMORY:
+                t0 = time.perf_counter()
+
+                def make(soil=soil, memory=memory, terrain=terrain, start=start):
+                    return create_vehicle(VehicleOptions(
+                        fidelity="superelement", soil=soil, terrain=terrain,
+                        initial_speed=5.0, initial_position=start, shear_memory=memory))
+
+                veh = make()
+                key = f"{terrain_name}__{soil}__{memory}"
+                res[f"{key}__created"] = np.array(
+                    [veh.outputs()[n] for n in veh.output_names])
+                rows: list = []
+                dicts: list = []
+                outs: list = []
+                names = veh.output_names
+                for k in range(RESTORE_AT):
+                    rows.append(veh.step_values(1e-3, _inputs(k)).copy())
+                saved = veh.get_state()
+                _drive(veh, RESTORE_AT, rows, dicts, outs)
+                res[f"{key}__outputs"] = np.array(rows)
+                res[f"{key}__dicts"] = np.array(dicts)
+                res[f"{key}__outputs_calls"] = np.array(outs)
+                final = veh.get_state()
+                for name, a in final.arrays.items():
+                    res[f"{key}__state__{name}"] = np.asarray(a)
+                diag = veh.diagnostics()
+                res[f"{key}__diag"] = np.array([diag[k] for k in sorted(diag)])
+                # restore the step-100 state and run the rest again
+                veh.set_state(saved)
+                res[f"{key}__restored_outputs"] = np.array([veh.outputs()[n] for n in names])
+                again: list = []
+                _drive(veh, RESTORE_AT, again, [], [])
+                res[f"{key}__rerun_equal"] = np.array(
+                    [np.array_equal(np.array(again), np.array(rows[RESTORE_AT:]))])
+                # a fresh vehicle given the final state: its outputs (rut of the field)
+                fresh = make()
+                fresh.set_state(final)
+                res[f"{key}__fresh_outputs"] = np.array([fresh.outputs()[n] for n in names])
+                x = rows[-1][names.index("x")]
+                rut = rows[-1][names.index("rut_depth_left")]
+                print(f"{key}: {time.perf_counter() - t0:.1f} s, x = {x:.4f} m, "
+                      f"rut_depth_left = {rut:.5f} m, rerun equal "
+                      f"{bool(res[f'{key}__rerun_equal'][0])}")
+    np.savez(out, **res)
+
+
+def compare(a: str, b: str) -> bool:
+    """Print every array of ``a`` that differs from ``b``; True if all are equal."""
+    left, right = np.load(a), np.load(b)
+    if set(left.files) != set(right.files):
+        print("different arrays:", sorted(set(left.files) ^ set(right.files)))
+        return False
+    same = True
+    for k in sorted(left.files):
+        x, y = left[k], right[k]
+        if x.shape != y.shape:
+            print(f"{k}: shapes {x.shape} and {y.shape}")
+            same = False
+        elif not np.array_equal(x, y):
+            same = False
+            if x.dtype.kind == "f":
+                rel = float(np.max(np.abs(x - y) / np.maximum(np.abs(y), 1e-300)))
+                print(f"{k}: largest relative difference {rel:.3g}")
+            else:
+                print(f"{k}: {int(np.sum(x != y))} elements differ")
+    print(f"{'all equal' if same else 'DIFFERENT'}: {len(left.files)} arrays")
+    return same
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 4 and sys.argv[1] == "--compare":
+        sys.exit(0 if compare(sys.argv[2], sys.argv[3]) else 1)
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    run(sys.argv[1])
