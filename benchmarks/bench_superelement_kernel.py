@@ -30,7 +30,13 @@ Like with like, in two ways:
 
     .venv/bin/python benchmarks/bench_superelement_kernel.py [--block 4] [--blocks 30]
         [--dt 0.01] [--before d64b4bd] [--shear-memory per_contact] [--no-old-layout]
-        [--also TREE ...]
+        [--also TREE ...] [--values]
+
+The model's own cost a macro step as the vehicle FMU sees it (one internal step a call, the
+output vector, the ground memory), against main::
+
+    .venv/bin/python benchmarks/bench_superelement_kernel.py --before main --dt 1e-3 \
+        --shear-memory soil --values --no-old-layout --block 1 --blocks 20
 """
 
 from __future__ import annotations
@@ -87,22 +93,31 @@ def ground_points(veh) -> int:
     return int(model.gp_side.shape[0] if model is not None else veh._ground_points.shape[0])
 
 
-def serve(dt: float, shear_memory: str, parameters_file: str | None) -> None:
+def serve(dt: float, shear_memory: str, parameters_file: str | None,
+          values: bool = False) -> None:
     """A child: build, warm up, then run one block per request line (simulated seconds) and
-    answer with its CPU time as JSON, until stdin closes."""
+    answer with its CPU time as JSON, until stdin closes. ``values``: step with
+    ``step_values`` (the output vector, what the vehicle FMU calls) instead of ``step``."""
     veh = create(shear_memory, parameters_file)
     veh.step(0.05, INPUTS)  # compiled (cache), first step done
     n_internal = math.ceil(dt / veh.internal_step - 1e-9)
     points = ground_points(veh)
     print(json.dumps({"ready": True, "points": points, "h": veh.internal_step}), flush=True)
+    speed = veh.output_names.index("speed")
     for line in sys.stdin:
         n = round(float(line) / dt)
         c0 = time.process_time()
-        for _ in range(n):
-            out = veh.step(dt, INPUTS)
+        if values:
+            for _ in range(n):
+                v = veh.step_values(dt, INPUTS)
+            v_end = float(v[speed])
+        else:
+            for _ in range(n):
+                out = veh.step(dt, INPUTS)
+            v_end = out["speed"]
         cpu = time.process_time() - c0
         print(json.dumps({"cpu": cpu, "sim": n * dt, "steps": n * n_internal,
-                          "speed": out["speed"]}), flush=True)
+                          "speed": v_end}), flush=True)
 
 
 def export(rev: str) -> Path:
@@ -135,9 +150,9 @@ class Child:
     """One long-lived child process on one tree, stepped a block at a time."""
 
     def __init__(self, name: str, root: Path, dt: float, shear_memory: str,
-                 parameters_file: Path | None = None) -> None:
+                 parameters_file: Path | None = None, values: bool = False) -> None:
         args = [sys.executable, __file__, "--serve", "--dt", str(dt),
-                "--shear-memory", shear_memory]
+                "--shear-memory", shear_memory, *(["--values"] if values else [])]
         if parameters_file is not None:
             args += ["--parameters-file", str(parameters_file)]
         self.name = name
@@ -187,11 +202,14 @@ def main() -> None:
                         help="more trees (folders holding an fmus package) to step beside")
     parser.add_argument("--no-old-layout", action="store_true",
                         help="skip this checkout with the earlier lower-run layout")
+    parser.add_argument("--values", action="store_true",
+                        help="step with step_values (the output vector the vehicle FMU "
+                        "takes) instead of step (the dict)")
     parser.add_argument("--serve", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--parameters-file", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.serve:
-        serve(args.dt, args.shear_memory, args.parameters_file)
+        serve(args.dt, args.shear_memory, args.parameters_file, args.values)
         return
     with tempfile.TemporaryDirectory() as tmp:
         run(args, Path(tmp))
@@ -199,15 +217,16 @@ def main() -> None:
 
 def run(args: argparse.Namespace, tmp: Path) -> None:
     """Start the children (one at a time: compiling), step them in turn, print the table."""
+    v = args.values
     children = [Child(f"before ({args.before})", export(args.before), args.dt,
-                      args.shear_memory),
-                Child("after (this checkout)", ROOT, args.dt, args.shear_memory)]
+                      args.shear_memory, values=v),
+                Child("after (this checkout)", ROOT, args.dt, args.shear_memory, values=v)]
     if not args.no_old_layout:
         children.append(Child(LIKE_WITH_LIKE, ROOT, args.dt, args.shear_memory,
-                              old_layout_file(tmp)))
+                              old_layout_file(tmp), values=v))
     for tree in args.also:
         children.append(Child(tree.resolve().name[-34:], tree.resolve(), args.dt,
-                              args.shear_memory))
+                              args.shear_memory, values=v))
     load = os.getloadavg()[0]
     try:
         for r in range(args.blocks):  # the order turns each round (no child always first)
@@ -218,8 +237,9 @@ def run(args: argparse.Namespace, tmp: Path) -> None:
             c.close()
     print(f"super-element, straight run on LETE sand from 5 m/s, {args.blocks} rounds of "
           f"{args.block:g} s simulated per child, dt = {args.dt:g} s, children stepped in "
-          f"turn; this checkout with shear_memory = {args.shear_memory!r} (the earlier tree "
-          f"has no ground memory); load average {load:.1f} to {os.getloadavg()[0]:.1f}")
+          f"turn, {'step_values' if v else 'step'}; this checkout with shear_memory = "
+          f"{args.shear_memory!r} (d64b4bd has no ground memory); load average {load:.1f} "
+          f"to {os.getloadavg()[0]:.1f}")
     print(f"{'':34s}{'points':>7s}{'h [ms]':>8s}{'RTF cpu median':>16s}{'range':>16s}"
           f"{'us/step':>10s}{'v end':>9s}")
     for c in children:

@@ -1,7 +1,8 @@
 """Bit-identity probe of the super-element model: run it under two trees and compare (issue 14).
 
-Runs the super-element M113 on the paper's ditch (from 4.3 m, over the near wall) and on
-level ground, on LETE sand, heavy clay and asphalt, each with the paper's per-contact ground
+Runs the super-element M113 on the paper's ditch (from 4.3 m, over the near wall), on level
+ground and onto the clay patch (from 7.6 m: the front wheels reach it), on LETE sand, heavy
+clay and asphalt, each with the paper's per-contact ground
 and with the ground memory: 300 macro steps of 1 ms (driven, one brake on late, a drawbar
 load), then 20 of 5 ms (several internal steps a call). It saves every step's output vector
 (``step_values``), every tenth step's output dict (``step``, as a vector) and ``outputs()``,
@@ -26,7 +27,9 @@ import numpy as np
 
 SOILS = ("lete_sand", "heavy_clay_wes_25", "asphalt")
 MEMORY = ("per_contact", "soil")
-TERRAINS = ("paper_ditch", "flat")
+#: terrain and start (x, y) [m]: over the ditch's near wall, level ground, and onto a soft
+#: patch (a soil table of two laws on asphalt: the points above the ground look their soil up)
+TERRAINS = {"paper_ditch": (4.3, 0.0), "flat": (0.0, 0.0), "clay_patch": (7.6, 0.0)}
 STEPS = 300
 LONG_STEPS = 20
 RESTORE_AT = 100
@@ -63,9 +66,8 @@ def run(out: str) -> None:
 
     print("code:", fmus.__file__)
     res: dict[str, np.ndarray] = {}
-    for terrain_name in TERRAINS:
+    for terrain_name, start in TERRAINS.items():
         terrain = None if terrain_name == "flat" else load_terrain(terrain_name)
-        start = (0.0, 0.0) if terrain is None else (4.3, 0.0)
         for soil in SOILS:
             for memory in MEMORY:
                 t0 = time.perf_counter()

@@ -1717,18 +1717,59 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         D[la + LAID_DEPTH_LAST] = D[la + LAID_DEPTH]
         D[la + LAID_DEPTH] = 0.0
         D[la + LAID_BEHIND] = NO_CONTACT_FAR
+    # whether a point above the ground keeps its shear state: with the memory on soil that
+    # deforms (firm-ground friction <= 0); found per point only where the table has both
+    all_soft = no_soft = True
+    for r in range(soil_table.shape[0]):
+        if soil_table[r, F_FIRM_MU] <= 0.0:
+            no_soft = False
+        else:
+            all_soft = False
     for k in range(side.shape[0]):
         s = side[k]
-        area = point_area[k]
         own_path = D[dpath + k]  # this point's share of the last step's tension
         D[dpath + k] = 0.0
+        js = xshear + 2 * k
+        # The height first, with the operations of the loop below on the same values: a
+        # point above the highest ground (Ground.top, with a margin) needs nothing else. The
+        # ray along u3 (upward) could only meet the surface below it, a negative sinkage, and
+        # the rut is never negative; the same outcome as below, without the search (most end-
+        # span and wrap points on level ground). Without the memory the soil is not looked up.
+        pz = 0.0
+        for e in range(2):
+            c = carrier[k, e]
+            oz = R[2, 0] * offset[k, e, 0] + R[2, 1] * offset[k, e, 1] + R[2, 2] * offset[k, e, 2]
+            pz += weight[k, e] * ((wheel_w[c, 2] if c >= 0 else rc[2]) + oz)
+        if pz > top:
+            if all_soft:
+                keep = memory
+            elif no_soft:
+                keep = False
+            else:  # the point's soil, from its (x, y) as below
+                px = py = 0.0
+                for e in range(2):
+                    c = carrier[k, e]
+                    w = weight[k, e]
+                    o0, o1, o2 = offset[k, e, 0], offset[k, e, 1], offset[k, e, 2]
+                    ox = R[0, 0] * o0 + R[0, 1] * o1 + R[0, 2] * o2
+                    oy = R[1, 0] * o0 + R[1, 1] * o1 + R[1, 2] * o2
+                    if c >= 0:
+                        px += w * (wheel_w[c, 0] + ox)
+                        py += w * (wheel_w[c, 1] + oy)
+                    else:
+                        px += w * (rc[0] + ox)
+                        py += w * (rc[1] + oy)
+                keep = memory and soil_table[soil_index_point(px, py, patches), F_FIRM_MU] <= 0.0
+            if not keep:
+                x[js] = 0.0
+                x[js + 1] = 0.0
+            continue
+        area = point_area[k]
         # The point from its two carriers. Each carrier is a road wheel (the belt under a
         # free-spinning wheel moves with the wheel centre, less the belt speed) or a hull circle
         # (sprocket, idler: a hull point). The point and its velocity interpolate the two
         # carriers' (weights gp_weight), and its forces are shared with the same weights: the
         # virtual work matches.
-        # The position first (a point above the highest ground needs nothing else), its
-        # velocity after that test: the same operations on the same values as one loop.
         px = py = pz = 0.0  # ground-face point
         ax = ay = az = 0.0  # the two carrier points (the chord's ends), world: a (e = 0)
         bx = by = bz = 0.0  # and b (e = 1); scalars, not arrays (no allocation per point)
@@ -1753,16 +1794,6 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
             px += w * qx
             py += w * qy
             pz += w * qz
-        js = xshear + 2 * k
-        if pz > top:
-            # Above the highest ground (Ground.top, with a margin): the ray along u3 (upward)
-            # could only meet the surface below the point, a negative sinkage, and the rut is
-            # never negative; the same outcome as below, without the search (most end-span
-            # and wrap points on level ground). Without the memory the soil is not looked up.
-            if not (memory and soil_table[soil_index_point(px, py, patches), F_FIRM_MU] <= 0.0):
-                x[js] = 0.0
-                x[js + 1] = 0.0
-            continue
         vx = vy = vz = 0.0  # rolling velocity of the belt there (before the belt speed)
         rx = ry = rz = 0.0  # lever from the lumped mass centre of that velocity
         mx = my = mz = 0.0  # weighted wheel-centre offsets that turn with the hull
@@ -2148,9 +2179,8 @@ def ground_point_loads(x, h, model, ground, kin, loads, D, scratch):
         for i in range(6):
             a_l = hc_l * g_l[i]
             a_lat = hc_lat * g_lat[i]
-            for j in range(i + 1):
-                M[i, j] += a_l * g_l[j]
-                M[i, j] += a_lat * g_lat[j]
+            for j in range(i + 1):  # both terms on the entry, then one store
+                M[i, j] = (M[i, j] + a_l * g_l[j]) + a_lat * g_lat[j]
         # An entry i >= 6 with a product is an arm's or the drive's row (> 5): its chassis
         # columns j < 6 (index j) all lie in the lower triangle, without the test; each
         # entry of M still takes its terms in the loop's order (lengthwise, then sideways).
