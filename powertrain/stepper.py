@@ -33,6 +33,9 @@ GRID_TOLERANCE = 1e-9
 #: Internal RK4 step for continuous systems when none is given [s].
 DEFAULT_MAX_INTERNAL_STEP = 1e-3
 
+_NDARRAY = np.ndarray
+_FLOAT64 = np.dtype(np.float64)
+
 
 def _fast_schedule(sys: NonlinearIOSystem) -> InterconnectSchedule | None:
     if not isinstance(sys, InterconnectedSystem):
@@ -131,11 +134,35 @@ class IOSystemStepper:
                 self.compiled = True
         # (t, u, outputs, what the update reads) of the last outputs at the current state
         self._cache: tuple[float, tuple[float, ...], list[float], tuple[Any, ...]] | None = None
+        # the array pass (exchange, outputs_into): the state as an array beside the tuple,
+        # the last outputs, their input and their block inputs for the update, with flags
+        # saying which of state tuple and array is current and whether the cache holds
+        self._arrays = None
+        if self.compiled:
+            self._arrays = self._schedule.compile_numba_arrays()
+        if self._arrays is not None:  # [x, u of the last outputs, their kept, y, flag]
+            n_y = len(self.output_names)
+            o_y = self._schedule.buffer_size - 1 - n_y
+            self._views = []
+            for _ in range(2):  # the current buffer, and the next sample's (speculative)
+                b = np.zeros(self._schedule.buffer_size)
+                self._views.append((b, b[: self._nx], b[self._nx: self._nx + self._nu],
+                                    b[o_y: o_y + n_y]))
+            self._buffer, self._xa, self._ku, self._y = self._views[0]
+            self._spare = self._views[1][0]
+        # the inputs (as bytes) the spare buffer's sample was computed for, when it holds one
+        self._spec_u: bytes | None = None
+        self._grid: tuple[float, int] | None = None  # a host step checked, its samples
+        self._u_shape = (self._nu,)
+        self._array_valid = False  # _xa equals _x
+        self._array_ahead = False  # _xa is the state, _x behind it
+        self._kept_t: float | None = None  # time of the array cache (None: empty)
 
     # -- state --------------------------------------------------------------------------------
     @property
     def state(self) -> np.ndarray:
         """A copy of the current state (for save/restore/rollback)."""
+        self._sync_tuple()
         return np.array(self._x, dtype=float)
 
     @state.setter
@@ -146,6 +173,15 @@ class IOSystemStepper:
                                f"state must be {self._nx} finite values, got {x.size}")
         self._x = tuple(x.tolist())
         self._cache = None
+        self._array_valid = self._array_ahead = False
+        self._kept_t = self._spec_u = None
+
+    def _sync_tuple(self) -> None:
+        """The state tuple brought up to the array after the array pass stepped it."""
+        if self._array_ahead:
+            self._x = tuple(self._xa.tolist())
+            self._array_ahead = False
+            self._cache = None
 
     # -- evaluation ---------------------------------------------------------------------------
     def _check_input(self, t: float, u: Any) -> tuple[float, ...]:
@@ -194,6 +230,7 @@ class IOSystemStepper:
         numpy.ndarray
             Outputs in the order of :attr:`output_names`.
         """
+        self._sync_tuple()
         uu = self._check_input(t, u)
         if self._compiled is not None:
             values = self._outputs_at(t, uu)
@@ -225,11 +262,14 @@ class IOSystemStepper:
         StepperError
             If the step is off the sample grid, an input is not finite, or the state diverges.
         """
+        self._sync_tuple()
         if not (math.isfinite(dt) and dt > 0):
             raise StepperError(t, self.name, f"host step must be > 0 s, got {dt!r}")
         uu = self._check_input(t, u)
         if self._nx == 0:
             return
+        self._array_valid = False  # the tuple moves on; the array pass starts from it
+        self._kept_t = self._spec_u = None
         if self.sample_period > 0:
             self._advance_discrete(t, dt, uu)
         else:
@@ -239,6 +279,105 @@ class IOSystemStepper:
                    if not math.isfinite(v)]
             if bad:
                 raise StepperError(t + dt, self.name, f"states {bad} are not finite")
+
+    # -- the array pass (issue 14) --------------------------------------------------------------
+    @property
+    def array_pass(self) -> bool:
+        """Whether :meth:`exchange` and :meth:`outputs_into` can serve (the compiled pass of a
+        discrete-time interconnection of built-in blocks)."""
+        return self._arrays is not None
+
+    def exchange(self, t: float, dt: float, u: Any) -> np.ndarray | None:
+        """:meth:`advance` from ``t`` by ``dt`` with ``u``, then :meth:`outputs` at ``t + dt``
+        with ``u``, in one compiled call over arrays: the same state and outputs bit for bit
+        (the same block calls on the same values, and the outputs' cache as :meth:`advance`
+        and :meth:`outputs` keep it).
+
+        Parameters
+        ----------
+        t, dt : float
+            Start [s] and size [s] of the host step.
+        u : numpy.ndarray
+            Inputs (float64, in the order of :attr:`input_names`).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The outputs: this stepper's own array, valid until its next call (do not write
+            to it). None, with nothing changed, where the array pass does not serve (no
+            array pass, another input type, a step off the sample grid, a value that is not
+            finite): then call :meth:`advance` and :meth:`outputs`, which say what is wrong.
+        """
+        arrays = self._arrays
+        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
+                                  and u.shape == self._u_shape and u.flags.c_contiguous):
+            return None
+        ts = self.sample_period
+        grid = self._grid
+        if grid is None or grid[0] != dt:  # advance's checks of the step, once per size
+            if not (math.isfinite(dt) and dt > 0):
+                return None
+            n = round(dt / ts)
+            if n < 1 or abs(n * ts - dt) > GRID_TOLERANCE * max(dt, ts):
+                return None
+            grid = self._grid = (dt, n)
+        k0 = round(t / ts)
+        if abs(k0 * ts - t) > GRID_TOLERANCE * max(abs(t), ts):
+            return None
+        t_k = k0 * ts
+        t_out = t + dt
+        spec, self._spec_u = self._spec_u, None
+        if (spec is not None and grid[1] == 1 and self._kept_t == t_k
+                and u.tobytes() == spec):
+            # the sample the last outputs_into computed for this very input: its buffer is
+            # the state and the outputs (the update from the cached pass, as below)
+            current, self._views = self._views[1], self._views[::-1]
+            self._buffer, self._xa, self._ku, self._y = current
+            self._spare = self._views[1][0]
+            self._array_ahead = True
+            self._cache = None
+            self._kept_t = t_out
+            return self._y
+        if not self._array_valid:
+            self._sync_tuple()
+            self._xa[:] = self._x
+            self._array_valid = True
+        # advance: the first sample from the cached outputs' pass when at the same (t, u)
+        total = arrays[0](k0, grid[1], ts, t_out, self._kept_t == t_k, self._buffer, u)
+        if not math.isfinite(total):  # nothing was written
+            return None
+        self._array_ahead = True
+        self._cache = None
+        self._kept_t = t_out
+        return self._y
+
+    def outputs_into(self, t: float, u: Any) -> np.ndarray | None:
+        """:meth:`outputs` at ``t`` with ``u`` in one compiled call over arrays (the same
+        values bit for bit).
+
+        Returns
+        -------
+        numpy.ndarray or None
+            The outputs, as :meth:`exchange` gives them; None, with nothing changed, where
+            the array pass does not serve: then call :meth:`outputs`.
+        """
+        arrays = self._arrays
+        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
+                                  and u.shape == self._u_shape and u.flags.c_contiguous):
+            return None
+        if not self._array_valid:
+            self._sync_tuple()
+            self._xa[:] = self._x
+            self._array_valid = True
+        self._spec_u = None
+        spare = self._spare
+        total = arrays[1](t, self._kept_t == t, self._buffer, u, spare)
+        if not math.isfinite(total):  # nothing was written
+            return None
+        self._kept_t = t
+        if spare[-1] == 1.0:  # the next sample, if its input is this one bit for bit
+            self._spec_u = self._ku.tobytes()
+        return self._y
 
     def _advance_discrete(self, t: float, dt: float, uu: tuple[float, ...]) -> None:
         ts = self.sample_period
