@@ -8,10 +8,13 @@ from pathlib import Path
 from ..soil._numba_cache import KERNEL_SOURCES
 from ..soil._numba_cache import install as _install_stamped_cache
 
-#: Files whose compiled code the kernels defined directly in this folder (``outputs.py``)
-#: call besides the soil's and the ground memory's: an edit of any of them recompiles those
-#: kernels (numba's own cache checks only the defining file; ``dynamics/`` has its own stamp).
-DETAILED_SOURCES = ("rigid.py", "borrow.py")
+#: Files whose compiled code, types or constants the kernels defined directly in this folder
+#: (``outputs.py``) take besides the soil's and the ground memory's (the held pack's type is
+#: ``holder.py``'s): an edit of any of them recompiles those kernels (numba's own cache checks
+#: only the defining file; ``dynamics/`` has its own stamp; tests/tracked_vehicle/
+#: test_kernel_stamps.py checks the list against the imports).
+DETAILED_SOURCES = ("rigid.py", "borrow.py", "bodies.py", "conventions.py", "ports.py",
+                    "holder.py")
 
 _install_stamped_cache(Path(__file__).parent, (*KERNEL_SOURCES, *DETAILED_SOURCES),
                        recursive=False)
