@@ -15,7 +15,6 @@ A difference prints each array that differs with its largest relative difference
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
@@ -59,32 +58,7 @@ def run(out: str) -> None:
     np.savez(out, **res)
 
 
-def compare(a: str, b: str) -> bool:
-    """Print every array of ``a`` that differs from ``b``; True if all are equal."""
-    left, right = np.load(a), np.load(b)
-    if set(left.files) != set(right.files):
-        print("different arrays:", sorted(set(left.files) ^ set(right.files)))
-        return False
-    same = True
-    for k in sorted(left.files):
-        x, y = left[k], right[k]
-        if x.shape != y.shape:
-            print(f"{k}: shapes {x.shape} and {y.shape}")
-            same = False
-        elif not np.array_equal(x, y):
-            same = False
-            if x.dtype.kind == "f":
-                rel = float(np.max(np.abs(x - y) / np.maximum(np.abs(y), 1e-300)))
-                print(f"{k}: largest relative difference {rel:.3g}")
-            else:
-                print(f"{k}: {int(np.sum(x != y))} elements differ")
-    print(f"{'all equal' if same else 'DIFFERENT'}: {len(left.files)} arrays")
-    return same
-
-
 if __name__ == "__main__":
-    if len(sys.argv) == 4 and sys.argv[1] == "--compare":
-        sys.exit(0 if compare(sys.argv[2], sys.argv[3]) else 1)
-    if len(sys.argv) != 2:
-        sys.exit(__doc__)
-    run(sys.argv[1])
+    from _identity import main
+
+    main(run, __doc__)
