@@ -294,6 +294,29 @@ def _gap(px, py, pz, ux, uy, uz, s, kind, params, grid, grid_meta):
     return z - (pz + s * uz), zx * ux + zy * uy - uz, zx, zy
 
 
+@njit(cache=True, inline="always")
+def _march(a, fa, da, direction, lipschitz, cap):
+    """The march's next point from ``a`` [m along the ray], where the gap is ``fa`` [m] and
+    its slope ``da`` [-], and the new cap [m] (:func:`ray_crossing`'s method): a Newton step
+    when it points the right way and is shorter than the cap (``cap`` or 4 safe steps), else
+    the cap, which then doubles (the march accelerates away from p: thin features matter
+    less); at least the safe step ``|fa| / lipschitz``; within ``SEARCH_RANGE``."""
+    safe = abs(fa) / lipschitz
+    limit = max(cap, 4.0 * safe)
+    step = limit
+    if da != 0.0:
+        newton = -fa / da * direction
+        if newton > 0.0:
+            step = min(newton, limit)
+    if step >= limit:
+        cap *= 2.0
+    step = max(step, safe)
+    s = a + direction * step
+    if abs(s) > SEARCH_RANGE:
+        s = direction * SEARCH_RANGE
+    return s, cap
+
+
 @njit(cache=True)
 def ray_crossing(px, py, pz, ux, uy, uz, kind, params, grid, grid_meta):
     """Solve the ray/surface crossing; like :func:`ray_to_surface` plus the evaluation count.
@@ -335,7 +358,6 @@ def ray_crossing(px, py, pz, ux, uy, uz, kind, params, grid, grid_meta):
     cap = MAX_MARCH_STEP
     a = 0.0  # march: last point on p's side of the surface
     fa = 0.0
-    da = 0.0
     lo = 0.0  # refine: bracket ends with f(lo) > 0 > f(hi)
     hi = 0.0
     previous = 0.0
@@ -367,20 +389,7 @@ def ray_crossing(px, py, pz, ux, uy, uz, kind, params, grid, grid_meta):
             if phase == 0:
                 a = s
                 fa = f
-                da = d
-                safe = abs(fa) / lipschitz
-                limit = max(cap, 4.0 * safe)
-                step = limit
-                if da != 0.0:
-                    newton = -fa / da * direction
-                    if newton > 0.0:
-                        step = min(newton, limit)
-                if step >= limit:
-                    cap *= 2.0  # the march accelerates away from p: thin features matter less
-                step = max(step, safe)
-                s = a + direction * step
-                if abs(s) > SEARCH_RANGE:
-                    s = direction * SEARCH_RANGE
+                s, cap = _march(a, fa, d, direction, lipschitz, cap)
                 marches += 1
                 continue
         else:
@@ -475,21 +484,8 @@ def ray_on_level(px, py, pz, ux, uy, uz, z, zx, zy, kind, params):
                 return no
         elif f * fa < 0.0 or abs(s) >= SEARCH_RANGE or marches >= MAX_MARCH:
             return no
-        a = s
         fa = f
-        safe = abs(fa) / lipschitz
-        limit = max(cap, 4.0 * safe)
-        step = limit
-        if d != 0.0:
-            newton = -fa / d * direction
-            if newton > 0.0:
-                step = min(newton, limit)
-        if step >= limit:
-            cap *= 2.0
-        step = max(step, safe)
-        s = a + direction * step
-        if abs(s) > SEARCH_RANGE:
-            s = direction * SEARCH_RANGE
+        s, cap = _march(s, fa, d, direction, lipschitz, cap)
         marches += 1
     gx = px + s * ux
     half = 0.5 * abs(gx - px)
