@@ -287,6 +287,19 @@ class IOSystemStepper:
         discrete-time interconnection of built-in blocks)."""
         return self._arrays is not None
 
+    def _array_input(self, u: Any) -> bool:
+        """Whether ``u`` is what the array pass takes: a C-contiguous float64 vector of the
+        inputs."""
+        return (u.__class__ is _NDARRAY and u.dtype is _FLOAT64 and u.shape == self._u_shape
+                and u.flags.c_contiguous)
+
+    def _sync_array(self) -> None:
+        """The state array brought up to the tuple after :meth:`advance` moved it."""
+        if not self._array_valid:
+            self._sync_tuple()
+            self._xa[:] = self._x
+            self._array_valid = True
+
     def exchange(self, t: float, dt: float, u: Any) -> np.ndarray | None:
         """:meth:`advance` from ``t`` by ``dt`` with ``u``, then :meth:`outputs` at ``t + dt``
         with ``u``, in one compiled call over arrays: the same state and outputs bit for bit
@@ -309,8 +322,7 @@ class IOSystemStepper:
             finite): then call :meth:`advance` and :meth:`outputs`, which say what is wrong.
         """
         arrays = self._arrays
-        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
-                                  and u.shape == self._u_shape and u.flags.c_contiguous):
+        if arrays is None or not self._array_input(u):
             return None
         ts = self.sample_period
         grid = self._grid
@@ -338,10 +350,7 @@ class IOSystemStepper:
             self._cache = None
             self._kept_t = t_out
             return self._y
-        if not self._array_valid:
-            self._sync_tuple()
-            self._xa[:] = self._x
-            self._array_valid = True
+        self._sync_array()
         # advance: the first sample from the cached outputs' pass when at the same (t, u)
         total = arrays[0](k0, grid[1], ts, t_out, self._kept_t == t_k, self._buffer, u)
         if not math.isfinite(total):  # nothing was written
@@ -362,13 +371,9 @@ class IOSystemStepper:
             the array pass does not serve: then call :meth:`outputs`.
         """
         arrays = self._arrays
-        if arrays is None or not (u.__class__ is _NDARRAY and u.dtype is _FLOAT64
-                                  and u.shape == self._u_shape and u.flags.c_contiguous):
+        if arrays is None or not self._array_input(u):
             return None
-        if not self._array_valid:
-            self._sync_tuple()
-            self._xa[:] = self._x
-            self._array_valid = True
+        self._sync_array()
         self._spec_u = None
         spare = self._spare
         total = arrays[1](t, self._kept_t == t, self._buffer, u, spare)

@@ -339,15 +339,8 @@ class GuardedSlave:
         self._values.update(zip(names, values, strict=True))
         self._end_requested = ""
         try:  # _do_step's vector step under _guarded
-            vector = self._step_values(t, dt, dict(zip(names, values, strict=True)))
-            self._time = t + dt
-            if ((vector.dtype is _FLOAT64 or vector.dtype == _FLOAT64)
-                    and vector.shape == self._vector_shape and math.isfinite(_sum(vector))):
-                self._output_vector, self._outputs_pending = vector, True
-            else:  # stored now over the last ones; a non-finite output is named
-                self._sync_outputs()
-                self._output_vector = None
-                self._store_output_list(vector.tolist(), self._time)
+            self._take_vector(self._step_values(t, dt, dict(zip(names, values, strict=True))),
+                              t + dt)
             self._inputs_dirty = False
         except Exception as exc:  # as _guarded reports it
             self._failed(t, exc)
@@ -398,22 +391,28 @@ class GuardedSlave:
         if inputs is None:
             inputs = {name: self._values[name] for name in self._inputs}
         if FAST_ACCESS and self._vector_step:
-            vector = self._step_values(t, dt, inputs)  # raises: the last outputs stay
-            self._time = t + dt
-            if (vector.dtype == _FLOAT64 and vector.shape == (len(self._output_names),)
-                    and math.isfinite(_sum(vector))):
-                # the outputs: written into the value dict when one is read (_sync_outputs)
-                self._output_vector, self._outputs_pending = vector, True
-            else:  # stored now over the last ones; a non-finite output is named
-                self._sync_outputs()
-                self._output_vector = None
-                self._store_output_list(vector.tolist(), self._time)
+            # raises: the last outputs stay
+            self._take_vector(self._step_values(t, dt, inputs), t + dt)
         else:
             outputs = self._step(t, dt, inputs)
             self._time = t + dt
             self._store_outputs(outputs, self._time)
         self._inputs_dirty = False
         return True
+
+    def _take_vector(self, vector: Any, t: float) -> None:
+        """The model's step outputs ``vector`` (in output order) at the new time ``t`` [s]:
+        kept as the output vector when it is float64, whole and finite (written into the value
+        dict when a value is read, :meth:`_sync_outputs`), else stored now over the last ones
+        (a non-finite output is named)."""
+        self._time = t
+        if ((vector.dtype is _FLOAT64 or vector.dtype == _FLOAT64)
+                and vector.shape == self._vector_shape and math.isfinite(_sum(vector))):
+            self._output_vector, self._outputs_pending = vector, True
+        else:
+            self._sync_outputs()
+            self._output_vector = None
+            self._store_output_list(vector.tolist(), t)
 
     def _sync_outputs(self) -> None:
         """Write the last step's output vector into the value dict if it is not yet there
