@@ -249,14 +249,17 @@ class InProcessFmu:
         """Real values of ``vrs`` as a new float64 array: the model's output vector copied
         when the slave serves all its outputs as one (``GuardedSlave._output_array``, issue 14;
         the same values), else :meth:`get_real_list`'s list converted."""
-        vector = self._output_array
-        if vector is not None:
-            got = self._call("fmi2GetReal", vector, vrs)
-            if self.slave.log_queue:
-                self._finish("fmi2GetReal", _OK)
-            if got is not None:
-                return got.copy()
+        got = self._slave_vector(vrs)
+        if got is not None:
+            return got.copy()
         return np.array(self.get_real_list(vrs), dtype=float)
+
+    def _slave_vector(self, vrs: list[int]) -> np.ndarray | None:
+        """The slave's own output vector for ``vrs`` (``GuardedSlave._output_array``, read
+        under the shim's rules), or None where it serves none: not a copy."""
+        if self._output_array is None:
+            return None
+        return self._get("fmi2GetReal", self._output_array, vrs)
 
     def exchange(self, vin: list[int], values: list[float], t: float, h: float,
                  vout: list[int]) -> tuple[int, np.ndarray]:
@@ -280,45 +283,21 @@ class InProcessFmu:
         if self.fatal or slave is None:  # refused as each call refuses it
             self.set_real_list(vin, values)
         one = self._one_call
+        got = None
         if one is not None:  # the slave makes the three calls as one where it can
-            try:
-                got = one(vin, values, t, h, vout)
-            except Exception as exc:
-                self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
-                self._finish("fmi2DoStep", _FATAL)
-            if got is not None:
-                ok, vector = got
-                status = self._finish("fmi2DoStep", _OK if ok else _DISCARD) if (
-                    slave.log_queue or not ok) else _OK
-                if vector is not None:
-                    return status, vector
-                return status, self.get_real_array(vout)
-        try:
-            slave.set_real(vin, values)
-        except Exception as exc:  # pythonfmu: any Python exception is fatal
-            self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
-            self._finish("fmi2SetReal", _FATAL)
-        if slave.log_queue:
-            self._finish("fmi2SetReal", _OK)
-        try:
-            ok = slave.do_step(t, h)
-        except Exception as exc:
-            self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
-            self._finish("fmi2DoStep", _FATAL)
-        status = self._finish("fmi2DoStep", _OK if ok else _DISCARD) if (
-            slave.log_queue or not ok) else _OK
-        vector = self._output_array
-        if vector is not None:
-            try:
-                got = vector(vout)
-            except Exception as exc:
-                self._receive(_FATAL, "logStatusFatal", f"{type(exc).__name__}: {exc}")
-                self._finish("fmi2GetReal", _FATAL)
-            if slave.log_queue:
-                self._finish("fmi2GetReal", _OK)
-            if got is not None:
-                return status, got
-        return status, np.array(self.get_real_list(vout), dtype=float)
+            got = self._call("fmi2DoStep", one, vin, values, t, h, vout)
+        if got is None:  # the three calls, one after the other
+            self.set_real_list(vin, values)
+            got = self._call("fmi2DoStep", slave.do_step, t, h), None
+        ok, vector = got
+        # the shim's rule for the step's status, run only when it can change it
+        status = (self._finish("fmi2DoStep", _OK if ok else _DISCARD)
+                  if slave.log_queue or not ok else _OK)
+        if vector is None:
+            vector = self._slave_vector(vout)
+        if vector is None:
+            vector = np.array(self.get_real_list(vout), dtype=float)
+        return status, vector
 
     def set_real_list(self, vrs: list[int], values: list[float]) -> None:
         """Set Real ``vrs`` (the per-step write: its method known, not looked up)."""
