@@ -889,9 +889,7 @@ class SuperelementVehicle:
             # slope, RAY_REACH; .reservation.tiles_to_keep_free), the rut outputs' rear hubs
             if self._boxes is None:
                 self._boxes = self._point_boxes()
-            if self._rut_rear_x is None:  # per side, the rear hub (sprocket or idler) [m]
-                self._rut_rear_x = np.array([np.min(self._model.hubs[s, :, 0])
-                                             for s in range(2)])
+            self._rear_hub_x()
             boxes = self._boxes
             reach = 0.5 * self._model.track_width + memory.cell + RAY_REACH
             tile = TILE * memory.cell
@@ -988,12 +986,17 @@ class SuperelementVehicle:
                 out[slots.depth[side]] = 0.0
                 out[slots.profile[side]] = 0.0
             return
-        if self._rut_rear_x is None:  # per side, the rear hub (sprocket or idler) [m]
-            self._rut_rear_x = np.array([np.min(self._model.hubs[s, :, 0]) for s in range(2)])
         self._use_field()
-        K.rut_outputs(self._x, self._field_fields, self._rut_rear_x, self._track_centre_y,
+        K.rut_outputs(self._x, self._field_fields, self._rear_hub_x(), self._track_centre_y,
                       self.data.track.width, RUT_GAP, RUT_BAND, RUT_WIDTH_SHARE, out,
                       self._rut_depth_slots, self._rut_profile_starts, RUT_PROFILE_STATIONS)
+
+    def _rear_hub_x(self) -> np.ndarray:
+        """Per side, the x of the rear hub (sprocket or idler) in the hull frame [m], behind
+        which the rut outputs are read."""
+        if self._rut_rear_x is None:
+            self._rut_rear_x = np.array([np.min(self._model.hubs[s, :, 0]) for s in range(2)])
+        return self._rut_rear_x
 
     def _use_field(self) -> None:
         """Follow the ground memory's arrays when they were replaced (the pool grew, a state
